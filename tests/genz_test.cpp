@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "constellation/normal.hpp"
+#include "slice_quadrature.hpp"
 
 using namespace constellation;
 using Catch::Matchers::WithinAbs;
@@ -314,4 +315,106 @@ TEST_CASE("genz: reproducible per stream, one dimension is exact", "[genz]") {
   const MassEstimate e = genz(g1, rows(A, Eigen::Vector3d(2.0, 3.0, 10.0)));
   CHECK(e.error_kind == ErrorKind::kRounding);
   CHECK_THAT(e.probability, WithinRel(normal_cdf(0.75) - normal_cdf(-1.0), 1e-14));
+}
+
+namespace {
+
+// A thin d = 2 leaf of the verify study (full tier, case f024, pattern 1001011001011111), in
+// white coordinates (unit rows, z ~ N(0, I)). Mass 2.344e-4 by slice quadrature.
+LinearConstraints thin_leaf() {
+  Eigen::MatrixXd A(10, 2);
+  A << 1, 0, -0.065168145193415142, 0.99787429711965725, -0.99972179859597354, 0.023586551507832221,
+      -0.99099875441547491, 0.13387109003432113, 0.99721656040317652, -0.074559584612964594,
+      -0.78547025646246948, -0.61889940718406133, 0.84898927749317721, -0.52841007437558651,
+      0.9894045645931091, 0.1451847359825407, 0.85358240275509534, -0.5209578502209542,
+      0.59551282857833532, -0.80334579789691452;
+  LinearConstraints c;
+  c.A = A;
+  c.lower = Eigen::VectorXd::Constant(10, -kInf);
+  c.upper.resize(10);
+  c.upper << 3.5, 3.5000000000000004, -0.43197735897136286, -0.36673798518222062,
+      0.46947028047058798, -0.4369117380487561, 0.04051361655424035, 0.72469517364429092,
+      0.038139687720270432, -0.58038752442622277;
+  c.lower[0] = -3.5;
+  c.lower[1] = -3.5000000000000004;
+  return c;
+}
+
+// A leaf of the verify study's quick tier (case q010, pattern 0111000111), white coordinates:
+// the integrand is 0 on 98.6 % of [0, 1] and then linear with a kink. With the baker's transform
+// genz reported 1.4e-8 relative at an actual 3.8e-7 here (z = −28).
+LinearConstraints kinked_leaf() {
+  Eigen::MatrixXd A(7, 2);
+  A << 1, 0, 0, 1, 0.75216804640075186, -0.65897134230076837, 0.55610724684376811,
+      -0.83111054018574704, -0.21097550742101034, 0.97749134792510928, -0.98644477251251239,
+      -0.16409360372280751, -0.33250026901987328, 0.94310316037097019;
+  LinearConstraints c;
+  c.A = A;
+  c.lower = Eigen::VectorXd::Constant(7, -kInf);
+  c.lower[0] = c.lower[1] = -3.5;
+  c.upper.resize(7);
+  c.upper << 3.5, 3.5, 0.70349452627927567, 0.46468299332550828, -0.40578591147702997,
+      0.061609345411433585, -0.50708205205063039;
+  return c;
+}
+
+// ∫ φ(z₁) P(z₂ ∈ slice(z₁)) dz₁ by Gauss–Kronrod between the slice breakpoints.
+double slice_reference(const LinearConstraints& W) {
+  auto slice = [&](double z1) {
+    double lo = -kInf, hi = kInf;
+    for (int i = 0; i < W.rows(); ++i) {
+      const double a1 = W.A(i, 0), a2 = W.A(i, 1);
+      const double l = W.lower[i] - a1 * z1, u = W.upper[i] - a1 * z1;
+      if (a2 == 0.0) {
+        if (!(l <= 0.0 && 0.0 <= u)) return 0.0;
+        continue;
+      }
+      if (a2 > 0) {
+        lo = std::max(lo, l / a2);
+        hi = std::min(hi, u / a2);
+      } else {
+        lo = std::max(lo, u / a2);
+        hi = std::min(hi, l / a2);
+      }
+    }
+    return lo < hi ? std::exp(log_normal_pdf(z1) + log_normal_interval(lo, hi)) : 0.0;
+  };
+  return test::integrate_slices(W, -40.0, 40.0, slice);
+}
+
+}  // namespace
+
+TEST_CASE("genz: error bars are calibrated on thin and kinked leaves, with and without doubling",
+          "[genz]") {
+  // Over 10 shifts the t₉ law puts 1.5 % of estimates beyond 3σ (error = 3σ) and 8e-7 beyond
+  // 12σ. Regressions this catches: the Kronecker sequence genz used before (|error| > 3σ in
+  // 13 % of seeds on the thin leaf), the baker's transform (z = −28 on the kinked leaf) and
+  // inverse-variance weighting of doubling levels (0.03 % reported at an actual 1 %).
+  const Gaussian g = standard(2);
+  const std::pair<const char*, LinearConstraints> leaves[] = {{"thin", thin_leaf()},
+                                                              {"kinked", kinked_leaf()}};
+  for (const auto& [name, c] : leaves) {
+    const double ref = slice_reference(c);
+    for (const double rel_target : {0.0, 2e-3}) {
+      EstimatorOptions o;
+      o.samples = 20000;
+      o.rel_error = rel_target;
+      const auto est = make_genz_estimator(o);
+      int outside = 0;
+      const int runs = 400;
+      double worst = 0.0;
+      for (int seed = 0; seed < runs; ++seed) {
+        RandomStream rng(99, derive_stream(StreamPurpose::kMassEstimate, seed));
+        const MassEstimate m = est->estimate(g, c, rng);
+        worst = std::max(worst, std::abs(m.probability - ref) / (m.error / 3.0));
+        if (std::abs(m.probability - ref) > m.error) ++outside;
+      }
+      CAPTURE(name, ref, rel_target, outside, worst);
+      // Binomial(400, 0.015): mean 6, P(≥ 16) < 1e-3.
+      CHECK(outside < 16);
+      CHECK(worst < 12.0);
+    }
+  }
+  CHECK_THAT(slice_reference(thin_leaf()), WithinRel(0.000234426994893, 1e-9));
+  CHECK_THAT(slice_reference(kinked_leaf()), WithinRel(3.7199021954755e-05, 1e-9));
 }

@@ -219,6 +219,12 @@ class Recorder {
   CaseRun& run_;
 };
 
+// What a z-test can detect (summarised by the study as power, DESIGN §6): a relative error ε of
+// the tested quantity moves the statistic by ε / relative_sd.
+json relative_power(double relative_sd) {
+  return {{"unit", "relative"}, {"sd", json_number(relative_sd)}};
+}
+
 // Tests of a walk's draws against rejection samples of π and against a leaf law.
 void compare_samples(Recorder& rec, const std::string& label, const Draws& D,
                      const Eigen::MatrixXd* rejection, const std::vector<std::string>* rej_patterns,
@@ -249,7 +255,8 @@ void compare_samples(Recorder& rec, const std::string& label, const Draws& D,
     for (Eigen::Index j = 0; j < rejection->cols(); ++j) y.push_back((*rejection)(i, j));
     const stats::KsResult k = stats::ks_two_sample(x, y);
     rec.test(kSamplerLaws, fmt::format("{}_vs_rejection_ks_x{}", label, i), k.statistic, k.p_value,
-             {{"method", std::string(stats::to_string(k.method))}});
+             {{"method", std::string(stats::to_string(k.method))},
+              {"power", {{"unit", "cdf_distance"}, {"n", x.size()}, {"m", y.size()}}}});
   }
 }
 
@@ -324,7 +331,7 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
     const int d = g.dim();
     ConstellationOptions opts;
     opts.seed = spec.seed;
-    opts.node_budget = B.node_budget;
+    opts.node_budget = B.node_budget_for(d);
     {
       // The tree's default for d ≥ 3 is "tilting"; where the estimator table does not list it,
       // the factory's own default for the dimension is used (recorded in the case file).
@@ -456,8 +463,14 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
         const double expected = L.walk_p * static_cast<double>(mc.accepted);
         if (expected >= 100.0 && static_cast<double>(mc.accepted) - expected >= 100.0) {
           const stats::ZTest z = stats::binomial_z_test(k, mc.accepted, L.walk_p, L.mass_sd);
+          const double N = static_cast<double>(mc.accepted);
           rec.test(kLeafProbabilities, "leaf_z:" + L.pattern, z.z, z.p_value,
-                   {{"observed", k}, {"probability", L.walk_p}, {"sd", L.mass_sd}});
+                   {{"observed", k},
+                    {"probability", L.walk_p},
+                    {"sd", L.mass_sd},
+                    {"power", relative_power(std::sqrt(L.walk_p * (1.0 - L.walk_p) / N +
+                                                       L.mass_sd * L.mass_sd) /
+                                             L.walk_p)}});
         }
       }
       const stats::ChiSquareResult chi = stats::chi_square_gof(counts, probs, sds);
@@ -763,7 +776,7 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
           by_mass.emplace_back(polys[i].ref.p, i);
         }
         std::sort(by_mass.begin(), by_mass.end());
-        const std::size_t K = std::min<std::size_t>(B.estimator_polytopes, by_mass.size());
+        const std::size_t K = std::min<std::size_t>(B.estimator_polytopes_for(d), by_mass.size());
         std::set<std::size_t> chosen;
         for (std::size_t i = 0; i < K / 2; ++i) chosen.insert(by_mass[i].second);
         for (std::size_t i = 0; chosen.size() < K && i < by_mass.size();
@@ -827,7 +840,9 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
             }
             const double z = (m.probability - P.ref.p) / sd;
             double p;
+            json power = relative_power(sd / P.ref.p);
             if (m.error_kind == ErrorKind::kThreeSigma) {
+              power["dof"] = std::max(1, eo.randomizations - 1);
               const boost::math::students_t tdist(std::max(1, eo.randomizations - 1));
               p = 2.0 * boost::math::cdf(boost::math::complement(tdist, std::abs(z)));
             } else {
@@ -837,7 +852,8 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
                      {{"estimate", m.probability},
                       {"reference", P.ref.p},
                       {"sd", sd},
-                      {"reference_method", P.ref.method}});
+                      {"reference_method", P.ref.method},
+                      {"power", power}});
             auto& cv = coverage[name];
             ++cv.first;
             if (std::abs(z) <= 1.959963984540054) ++cv.second;
@@ -861,7 +877,8 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
               rec.test(
                   kEstimatorAccuracy,
                   fmt::format("estimators_agree:{}:{}:{}", got[a].first, got[b2].first, P.origin),
-                  z, stats::normal_two_sided_p(z));
+                  z, stats::normal_two_sided_p(z),
+                  {{"power", relative_power(s / (0.5 * (x.probability + y.probability)))}});
             }
         }
       }
@@ -902,7 +919,7 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
       so.mode = SamplingMode::kWalk;
       so.count = 6;
       so.seed = spec.seed;
-      so.node_budget = B.node_budget;
+      so.node_budget = B.repro_node_budget_for(d);
       so.estimator = opts.estimator;
       so.threads = 1;
       const std::vector<QueryResult> r1 = sample_batch(queries, so);

@@ -5,16 +5,20 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <boost/math/distributions/students_t.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <sstream>
 
 #include "constellation/build_info.hpp"
 #include "constellation/error.hpp"
+#include "constellation/json_util.hpp"
+#include "constellation/normal.hpp"
 #include "constellation/stats.hpp"
 
 namespace constellation::verify {
@@ -48,6 +52,57 @@ std::string csv_escape(const std::string& s) {
   std::string out = "\"";
   for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
   return out + "\"";
+}
+
+// The effect a test of the given power record detects with probability ≥ 80 % at level α:
+// z-tests ("relative": a relative error ε moves z by ε / sd) need ε ≥ (q_{1−α/2} + q_{0.8})·sd,
+// with Student-t quantiles when the sd was estimated from `dof` degrees of freedom. Two-sample
+// KS ("cdf_distance", n and m draws): the critical distance c = √(−ln(α/2)/2)·√((n+m)/(nm))
+// (the Dvoretzky–Kiefer–Wolfowitz–Massart bound of the null quantile), plus each empirical
+// CDF's deviation exceeded with probability ≤ 10 % (again DKW–Massart), so that a true sup
+// distance Δ ≥ c + t_n + t_m is detected with probability ≥ 80 %.
+double detectable_effect(const json& power, double alpha) {
+  const std::string unit = power.value("unit", "");
+  if (unit == "relative") {
+    const double sd = number_from_json(power.at("sd"), "power.sd", true);
+    if (!std::isfinite(sd) || sd <= 0.0) return std::numeric_limits<double>::quiet_NaN();
+    if (power.contains("dof")) {
+      const boost::math::students_t t(power["dof"].get<int>());
+      return (boost::math::quantile(boost::math::complement(t, alpha / 2.0)) +
+              boost::math::quantile(t, 0.8)) *
+             sd;
+    }
+    return (-normal_quantile(alpha / 2.0) + normal_quantile(0.8)) * sd;
+  }
+  if (unit == "cdf_distance") {
+    const double n = power.at("n").get<double>(), m = power.at("m").get<double>();
+    if (n < 1 || m < 1) return std::numeric_limits<double>::quiet_NaN();
+    const double t_n = std::sqrt(std::log(20.0) / (2.0 * n));
+    const double t_m = std::sqrt(std::log(20.0) / (2.0 * m));
+    return std::sqrt(-std::log(alpha / 2.0) / 2.0) * std::sqrt((n + m) / (n * m)) + t_n + t_m;
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+double quantile_of_sorted(const std::vector<double>& v, double q) {
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const std::size_t i = static_cast<std::size_t>(pos);
+  const double f = pos - static_cast<double>(i);
+  return i + 1 < v.size() ? v[i] * (1.0 - f) + v[i + 1] * f : v[i];
+}
+
+json power_json(std::map<std::string, std::vector<double>> by_unit, double alpha) {
+  json j = {{"power", 0.8}, {"alpha_per_test", alpha}};
+  for (auto& [unit, v] : by_unit) {
+    if (v.empty()) continue;
+    std::sort(v.begin(), v.end());
+    j[unit] = {{"tests", v.size()},
+               {"best", v.front()},
+               {"q10", quantile_of_sorted(v, 0.1)},
+               {"median", quantile_of_sorted(v, 0.5)},
+               {"q90", quantile_of_sorted(v, 0.9)}};
+  }
+  return j;
 }
 
 }  // namespace
@@ -94,6 +149,9 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
     std::string case_id, property, name, kind;
     double statistic = 0, p = 1;
     std::int64_t checked = 0, violations = 0;
+    double detectable = std::numeric_limits<double>::quiet_NaN();  // at 80 % power
+    std::string effect_unit;
+    json power;  // the test's power record (details.power), if any
   };
   std::vector<Row> rows;
   std::vector<double> pvals;
@@ -112,11 +170,30 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
       error_cases.push_back({{"case", id}, {"message", r.message}});
     }
     for (const TestRecord& t : r.tests) {
-      rows.push_back({id, t.property, t.name, "test", t.statistic, t.p_value, 0, 0});
+      Row row;
+      row.case_id = id;
+      row.property = t.property;
+      row.name = t.name;
+      row.kind = "test";
+      row.statistic = t.statistic;
+      row.p = t.p_value;
+      if (t.details.contains("power")) {
+        row.power = t.details["power"];
+        row.effect_unit = row.power.value("unit", "");
+      }
+      rows.push_back(std::move(row));
       pvals.push_back(t.p_value);
     }
-    for (const CheckRecord& c : r.checks)
-      rows.push_back({id, c.property, c.name, "check", 0, 1, c.checked, c.violations});
+    for (const CheckRecord& c : r.checks) {
+      Row row;
+      row.case_id = id;
+      row.property = c.property;
+      row.name = c.name;
+      row.kind = "check";
+      row.checked = c.checked;
+      row.violations = c.violations;
+      rows.push_back(std::move(row));
+    }
     for (const auto& [k, v] : r.timing_ms.items()) timing[k] += v.get<double>();
     total_ms += r.timing_ms.value("total", 0.0);
     if (r.measurements.contains("mc_seconds")) {
@@ -124,6 +201,13 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
       mc_draws += r.measurements["mc_proposals"].get<std::int64_t>();
     }
   }
+  // Power (DESIGN §6): the effect each test detects with probability ≥ 80 % at the per-test
+  // level α/K (Bonferroni; Holm rejects whatever Bonferroni does). Computed here, where the
+  // number of tests K is known.
+  const double alpha_per_test =
+      kFamilyWiseAlpha / static_cast<double>(std::max<std::size_t>(1, pvals.size()));
+  for (Row& r : rows)
+    if (!r.power.is_null()) r.detectable = detectable_effect(r.power, alpha_per_test);
   const std::vector<double> holm = stats::holm_adjust(pvals);
   const std::vector<double> bh = stats::benjamini_hochberg_adjust(pvals);
   struct Prop {
@@ -131,6 +215,7 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
     std::int64_t checked = 0, violations = 0;
     double min_p = 1.0, min_holm = 1.0;
     json failures = json::array();
+    std::map<std::string, std::vector<double>> detectable;  // by effect unit
   };
   std::map<std::string, Prop> props;
   for (const std::string& p : property_names()) props[p];
@@ -139,6 +224,7 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
     Prop& P = props[r.property];
     if (r.kind == "test") {
       ++P.tests;
+      if (std::isfinite(r.detectable)) P.detectable[r.effect_unit].push_back(r.detectable);
       P.min_p = std::min(P.min_p, r.p);
       P.min_holm = std::min(P.min_holm, holm[ti]);
       if (holm[ti] <= kFamilyWiseAlpha) {
@@ -183,7 +269,8 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
                 {"checks", P.checks},
                 {"checked", P.checked},
                 {"violations", P.violations},
-                {"failures", P.failures}};
+                {"failures", P.failures},
+                {"power", power_json(P.detectable, alpha_per_test)}};
   }
   json pv = {{"count", pvals.size()}};
   bool uniform = true;
@@ -242,6 +329,19 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
                        (P.tests + P.checks == 0)                ? "untested"
                        : (P.rejected == 0 && P.violations == 0) ? "holds"
                                                                 : "FAILS");
+  txt << fmt::format(
+      "power: effect detected with probability ≥ 80 % at α/K = {:.3g} per test "
+      "(median over tests; best in brackets)\n",
+      alpha_per_test);
+  for (const auto& [name, P] : props)
+    for (const auto& [unit, v] : P.detectable) {
+      const json q = power_json({{unit, v}}, alpha_per_test)[unit];
+      txt << fmt::format("  {:<20} {:<13} {:>5} tests: {:.3g} [{:.3g}]{}\n", name,
+                         unit == "relative" ? "relative err" : "cdf distance", v.size(),
+                         q["median"].get<double>(), q["best"].get<double>(),
+                         unit == "relative" ? " (relative error of the tested probability)"
+                                            : " (sup |F − G| between the laws)");
+    }
   if (pv.contains("ks_p_value"))
     txt << fmt::format(
         "p-values: {} tests, KS vs uniform D = {:.4f}, p = {:.3g} ({}); Holm at α = {}, BH "
@@ -268,15 +368,17 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
     const std::filesystem::path tmp = csv.string() + ".tmp";
     std::ofstream out(tmp);
     out << "case,property,kind,name,statistic,p_value,holm_p_value,bh_q_value,checked,"
-           "violations\n";
+           "violations,detectable_effect_80,effect_unit\n";
     std::size_t k = 0;
     for (const Row& r : rows) {
       if (r.kind == "test") {
-        out << fmt::format("{},{},test,{},{},{},{},{},,\n", csv_escape(r.case_id), r.property,
-                           csv_escape(r.name), r.statistic, r.p, holm[k], bh[k]);
+        out << fmt::format("{},{},test,{},{},{},{},{},,,{},{}\n", csv_escape(r.case_id), r.property,
+                           csv_escape(r.name), r.statistic, r.p, holm[k], bh[k],
+                           std::isfinite(r.detectable) ? fmt::format("{}", r.detectable) : "",
+                           r.effect_unit);
         ++k;
       } else {
-        out << fmt::format("{},{},check,{},,,,,{},{}\n", csv_escape(r.case_id), r.property,
+        out << fmt::format("{},{},check,{},,,,,{},{},,\n", csv_escape(r.case_id), r.property,
                            csv_escape(r.name), r.checked, r.violations);
       }
     }

@@ -9,6 +9,7 @@
 #include <numbers>
 #include <numeric>
 
+#include "constellation/lattice_rule.hpp"
 #include "constellation/normal.hpp"
 
 namespace constellation {
@@ -141,22 +142,28 @@ double richtmyer(int k) {
   return r - std::floor(r);
 }
 
-// One randomised lattice estimate: log of the mean over `n` shifted points.
-double shifted_lattice_log_mean(const Plan& p, std::int64_t n, RandomStream& rng,
-                                std::vector<double>& x, std::vector<double>& w,
-                                std::vector<double>& y, const std::vector<double>& alpha) {
-  const int s = p.D - 1;
-  for (int k = 0; k < s; ++k) x[static_cast<std::size_t>(k)] = rng.uniform();
-  // Keep w strictly inside (0, 1): the draw at w = 0 with a = −∞ would be −∞.
+// The lattice coordinate as the integrand's w, kept strictly inside (0, 1): the draw at w = 0
+// with a = −∞ would be −∞. No baker's (tent) transform 1 − |2x − 1|, although Genz's MVKBRV and
+// mvtnorm periodize with it: the integrand has kinks wherever the merged interval's active row
+// changes, and with the tent the error over shifts becomes a rare large bump on a constant
+// offset. On the d = 2 leaves of the verify study's full tier (4 336 estimates) 52 were more
+// than 12 standard errors off (P(|t₉| > 12) ≈ 8e-7 each) and the 95 % intervals covered 89.7 %;
+// without it, 0 and 91.4 % (t₉: 91.8 %).
+inline double lattice_to_w(double x) {
   constexpr double kWMin = 0x1.0p-54, kWMax = 1.0 - 0x1.0p-53;
+  return std::clamp(x, kWMin, kWMax);
+}
+
+// log of the mean of the integrand over n points x from next_point(), in log space.
+template <class NextPoint>
+double log_mean_over_points(const Plan& p, std::int64_t n, NextPoint&& next_point,
+                            std::vector<double>& w, std::vector<double>& y) {
+  const int s = p.D - 1;
   double M = -kInf, S = 0.0;  // Σ exp(v − M)
   for (std::int64_t i = 0; i < n; ++i) {
-    for (int k = 0; k < s; ++k) {
-      double xk = x[static_cast<std::size_t>(k)] + alpha[static_cast<std::size_t>(k)];
-      if (xk >= 1.0) xk -= 1.0;
-      x[static_cast<std::size_t>(k)] = xk;
-      w[static_cast<std::size_t>(k)] = std::clamp(1.0 - std::abs(2.0 * xk - 1.0), kWMin, kWMax);
-    }
+    const std::vector<double>& x = next_point();
+    for (int k = 0; k < s; ++k)
+      w[static_cast<std::size_t>(k)] = lattice_to_w(x[static_cast<std::size_t>(k)]);
     const double v = log_integrand(p, w.data(), y.data());
     if (v == -kInf) continue;
     if (v > M) {
@@ -168,6 +175,37 @@ double shifted_lattice_log_mean(const Plan& p, std::int64_t n, RandomStream& rng
   }
   if (M == -kInf) return -kInf;
   return M + std::log(S / static_cast<double>(n));
+}
+
+// One randomly shifted estimate with n points: the Korobov lattice rule `rule` when given
+// (rule->points == n), else the Kronecker sequence {i α + Δ} with Richtmyer's α (beyond the
+// table's dimensions).
+double shifted_log_mean(const Plan& p, std::int64_t n, const LatticeRule* rule, RandomStream& rng,
+                        std::vector<double>& w, std::vector<double>& y,
+                        const std::vector<double>& alpha) {
+  const int s = p.D - 1;
+  std::vector<double> shift(static_cast<std::size_t>(s));
+  for (int k = 0; k < s; ++k) shift[static_cast<std::size_t>(k)] = rng.uniform();
+  if (rule != nullptr) {
+    LatticePoints points(*rule, std::move(shift));
+    return log_mean_over_points(
+        p, n, [&]() -> const std::vector<double>& { return points.next(); }, w, y);
+  }
+  std::vector<double> x = shift;
+  bool first = true;
+  return log_mean_over_points(
+      p, n,
+      [&]() -> const std::vector<double>& {
+        if (!first)
+          for (int k = 0; k < s; ++k) {
+            double xk = x[static_cast<std::size_t>(k)] + alpha[static_cast<std::size_t>(k)];
+            if (xk >= 1.0) xk -= 1.0;
+            x[static_cast<std::size_t>(k)] = xk;
+          }
+        first = false;
+        return x;
+      },
+      w, y);
 }
 
 }  // namespace
@@ -302,61 +340,50 @@ MassEstimate GenzEstimator::estimate_impl(const Gaussian& g, const LinearConstra
   const EstimatorOptions& opt = options();
   const int R = opt.randomizations;
   const int s = plan.D - 1;
-  std::vector<double> alpha(static_cast<std::size_t>(s)), x(static_cast<std::size_t>(s)),
-      w(static_cast<std::size_t>(s));
+  const bool lattice = s <= lattice_rule_max_dims();
+  std::vector<double> alpha(static_cast<std::size_t>(s)), w(static_cast<std::size_t>(s));
   for (int k = 0; k < s; ++k) alpha[static_cast<std::size_t>(k)] = richtmyer(k);
-  std::int64_t n = std::max<std::int64_t>(1, opt.samples / R);
-  // Running combination over levels, in units of exp(scale): estimate μ, variance v.
-  double scale = -kInf, mu = 0.0, var = 0.0;
-  bool have = false;
-  std::int64_t used = 0;
+  std::int64_t target = std::max<std::int64_t>(1, opt.samples / R);
+  // Shift estimates of the current rule only: when the rule grows, the earlier (pilot) shifts
+  // are dropped rather than combined by their estimated variances as MVTDST does. Those
+  // weights favour the level whose variance happened to come out small, which on skewed
+  // integrands gave a confident wrong answer (verify study: 1 % off at a reported 0.03 %).
+  std::vector<double> logs;
+  std::int64_t n = 0, used = 0;
   int levels = 0;
-  std::vector<double> logs(static_cast<std::size_t>(R));
+  double scale = -kInf, mu = 0.0, var = 0.0;
   for (;;) {
+    LatticeRule rule;
+    std::int64_t n_level = target;
+    if (lattice) {
+      rule = korobov_lattice_rule(target, s);
+      n_level = rule.points;
+    }
+    if (n_level != n) logs.clear();  // at the largest rule, shifts accumulate instead
+    n = n_level;
     for (int r = 0; r < R; ++r)
-      logs[static_cast<std::size_t>(r)] = shifted_lattice_log_mean(plan, n, rng, x, w, y, alpha);
+      logs.push_back(shifted_log_mean(plan, n, lattice ? &rule : nullptr, rng, w, y, alpha));
     used += n * R;
     ++levels;
-    const double lmax = *std::max_element(logs.begin(), logs.end());
-    double level_mu = 0.0, level_var = 0.0;
-    if (lmax > -kInf) {
-      double sum = 0.0, sum2 = 0.0;
-      for (double l : logs) {
-        const double v = std::exp(l - lmax);
-        sum += v;
-        sum2 += v * v;
-      }
-      level_mu = sum / R;
-      // Variance of the mean over shifts.
-      level_var = std::max(0.0, (sum2 - R * level_mu * level_mu) / (R - 1.0)) / R;
-    }
-    if (!have) {
-      scale = lmax;
-      mu = level_mu;
-      var = level_var;
-      have = true;
-    } else if (lmax > -kInf) {
-      // Inverse-variance weights (Genz's MVNDST / mvtnorm MVTDST), on a common scale.
-      const double common = std::max(scale, lmax);
-      const double f_old = scale > -kInf ? std::exp(scale - common) : 0.0;
-      const double f_new = std::exp(lmax - common);
-      const double m_old = mu * f_old, v_old = var * f_old * f_old;
-      const double m_new = level_mu * f_new, v_new = level_var * f_new * f_new;
-      if (v_new == 0.0 || v_old == 0.0 || scale == -kInf) {
-        mu = m_new;
-        var = v_new;
-      } else {
-        const double wo = 1.0 / v_old, wn = 1.0 / v_new;
-        mu = (wo * m_old + wn * m_new) / (wo + wn);
-        var = 1.0 / (wo + wn);
-      }
-      scale = common;
+    // Mean and variance of the mean over the shifts, on the common scale exp(lmax).
+    scale = *std::max_element(logs.begin(), logs.end());
+    mu = var = 0.0;
+    if (scale > -kInf) {
+      // Two passes: with a lattice the shifts can agree to 1e-10 relative, where
+      // Σv² − n·mean² would cancel to rounding noise (or to 0).
+      const double count = static_cast<double>(logs.size());
+      double sum = 0.0;
+      for (double l : logs) sum += std::exp(l - scale);
+      mu = sum / count;
+      double ss = 0.0;
+      for (double l : logs) ss += (std::exp(l - scale) - mu) * (std::exp(l - scale) - mu);
+      var = ss / (count - 1.0) / count;
     }
     const double err_rel = mu > 0.0 ? 3.0 * std::sqrt(var) / mu : kInf;
     const double p = mu > 0.0 ? std::exp(scale + std::log(mu)) : 0.0;
     const bool met = err_rel * p <= opt.abs_error || err_rel <= opt.rel_error;
     if (!opt.has_error_target() || met || used + 2 * n * R > opt.max_samples) break;
-    n *= 2;
+    target = 2 * n;
   }
   est.samples = used;
   est.iterations = levels;

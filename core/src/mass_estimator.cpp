@@ -117,7 +117,7 @@ const std::vector<Registration>& registry() {
        "standard error"},
       {"genz", make_genz_estimator,
        "Genz separation of variables, GGE order, rows merged by last non-zero column, "
-       "randomised Richtmyer lattice over d-1 dimensions; error = 3 sigma over shifts"},
+       "randomised Korobov lattice over d-1 dimensions; error = 3 sigma over shifts"},
       {"tilting", make_tilting_estimator,
        "Botev (2017) minimax tilting, extended to m > d (tilting.hpp); importance sampling with "
        "relative error, upper bound exp(psi*); error = standard error"},

@@ -13,14 +13,20 @@
 // conditional by inverse CDF: an integral over [0, 1]^{D−1}, D ≤ d the number of groups (the
 // last variable is analytic), not over m − 1 dimensions as in mvtnorm.
 //
-// QMC: a rank-1 lattice with Richtmyer's generator α_k = frac(√p_k) (p_k the k-th prime),
-// `randomizations` independent uniform shifts from the RandomStream, the baker's (tent)
-// transform, samples / randomizations points per shift. Each shift's mean is formed in log
-// space (products of interval probabilities as scaled doubles, means by log-sum-exp), so
-// masses far below the smallest double stay finite in log_probability. error = 3 × the
-// standard error over shifts (ErrorKind::kThreeSigma). With an error target, the number of
-// points is doubled and the estimates combined by inverse-variance weights (as in MVTDST)
-// until the target or max_samples is reached.
+// QMC: a Korobov rank-1 lattice rule in D − 1 dimensions (lattice_rule.hpp; prime sizes from
+// 31 to 4.2 M points, parameters optimised offline by scripts/lattice_table.py), without the
+// baker's (tent) transform (genz.cpp says why), `randomizations` independent uniform shifts
+// from the RandomStream, and the
+// smallest tabulated size ≥ samples / randomizations points per shift. (Beyond the table's 32
+// dimensions, Richtmyer's Kronecker sequence {i α}, α_k = frac(√p_k), takes the lattice's
+// place.) Each shift's mean is formed in log space (products of interval probabilities as
+// scaled doubles, means by log-sum-exp), so masses far below the smallest double stay finite
+// in log_probability. error = 3 × the standard error over shifts (ErrorKind::kThreeSigma).
+// With an error target, the rule's size is doubled until the target or max_samples is
+// reached; the estimate and its error come from the shifts of the final rule alone (at the
+// largest tabulated rule, further shifts are pooled). MVTDST instead combines levels by their
+// estimated inverse variances, which on skewed integrands picks the level whose variance came
+// out small by chance: the verify study saw 1 % errors reported as 0.03 %.
 //
 // Limits: the relative accuracy falls in far tails (cdf-cases P8 at d = 10), as for mvtnorm;
 // intervals narrower than ~1e-8 lose relative accuracy in Φ(b) − Φ(a). The error bar is
