@@ -1197,6 +1197,26 @@ def section_verify(R, verify_dir, machine):
         R.add(table(["property", "verdict", "tests", "rejected (Holm)", "BH discoveries",
                      "min p", "min Holm p", "checks", "points checked", "violations"], rows))
         R.add()
+        power_rows = []
+        for name, p in sorted(doc["properties"].items()):
+            pw = p.get("power") or {}
+            for unit, label in (("relative", "relative error of the tested probability"),
+                                ("cdf_distance", "sup |F − G| between the laws")):
+                q = pw.get(unit)
+                if q:
+                    power_rows.append((name, label, q.get("tests"), fmt_num(q.get("best")),
+                                       fmt_num(q.get("q10")), fmt_num(q.get("median")),
+                                       fmt_num(q.get("q90"))))
+        if power_rows:
+            alpha = next((p["power"].get("alpha_per_test") for p in doc["properties"].values()
+                          if p.get("power")), None)
+            R.add(f"Power: the effect each test detects with probability ≥ 80 % at the per-test "
+                  f"level α/K = {fmt_num(alpha)} (verify/README.md, \"Power\"), over the tests "
+                  f"that have one effect size:")
+            R.add()
+            R.add(table(["property", "effect", "tests", "best", "10 %", "median", "90 %"],
+                        power_rows))
+            R.add()
         pv = doc.get("p_values") or {}
         if "ks_p_value" in pv:
             R.add(f"The {pv['count']} p-values against U(0, 1): Kolmogorov–Smirnov D = "

@@ -74,23 +74,27 @@ struct CaseBudget {
   int bound_points = 4096;
   int estimator_polytopes = 8;
   std::int64_t estimator_samples = 20000;
-  std::int64_t node_budget = 50000;  // at d ≤ 3; see node_budget_for
+  std::int64_t node_budget = 50000;  // at d ≤ 2; see node_budget_for
   // The tree's node budget in dimension d. A node costs one mass estimate: exact at d ≤ 2, a
-  // tilting estimate of estimator_samples draws above (≈ 20 ms at d = 5, ≈ 35 ms at d = 12 on
-  // this machine), so the budget shrinks with d to bound a case's time; a tree that does not
-  // resolve within it skips the exact-law checks with the reason recorded.
+  // tilting estimate of 2·10⁴ draws above (≈ 5 ms at d = 3, ≈ 20 ms at d = 5, ≈ 35 ms at
+  // d = 12 on this machine), so the budget shrinks with d to bound a case's time; a tree that
+  // does not resolve within it skips the exact-law checks with the reason recorded.
   std::int64_t node_budget_for(int d) const {
-    return d <= 3 ? node_budget : d <= 5 ? node_budget / 40 : node_budget / 400;
+    return d <= 2   ? node_budget
+           : d == 3 ? node_budget / 10
+           : d <= 5 ? node_budget / 40
+                    : node_budget / 400;
   }
   // The reproducibility check's walks (1 vs 2 threads) need identical outcomes, not resolved
   // trees: above d = 3 they get a small budget (a budget outcome compares as well as an action).
   std::int64_t repro_node_budget_for(int d) const {
-    return d <= 3 ? node_budget : std::min<std::int64_t>(node_budget_for(d), 64);
+    return d <= 2 ? node_budget : std::min<std::int64_t>(node_budget_for(d), 64);
   }
-  // Estimator-accuracy polytopes per case: half above d = 3, where every reference is a
-  // 2·10⁵-sample tilting estimate and genz integrates over d − 1 dimensions.
+  // Estimator-accuracy polytopes per case: half above d = 2, where the references are adaptive
+  // quadrature over slices (d = 3) or 2·10⁵-sample tilting estimates (d ≥ 5) and genz
+  // integrates over d − 1 dimensions.
   std::int64_t estimator_polytopes_for(int d) const {
-    return d <= 3 ? estimator_polytopes : std::max(1, estimator_polytopes / 2);
+    return d <= 2 ? estimator_polytopes : std::max(1, estimator_polytopes / 2);
   }
   int freeze_after = 2;
   std::int64_t repro_proposals = 1 << 16;
