@@ -751,30 +751,35 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
         LinearConstraints lc;
         std::string origin;
         Reference ref;
+        double tree_mass = 0.0;  // the tree's own estimate: orders the polytopes (tails first)
       };
       std::vector<Poly> polys;
       for (const LeafData& L : leaves) {
         if (L.safe.p > 0.0)
           polys.push_back(
               {LinearConstraints::from_polytope(L.region.with_row(L.f.gradient, C - L.f.offset)),
-               "leaf-safe-part:" + L.pattern, L.safe});
-        polys.push_back({LinearConstraints::from_polytope(L.region), "leaf:" + L.pattern, {}});
+               "leaf-safe-part:" + L.pattern, L.safe, L.safe.p});
+        polys.push_back({LinearConstraints::from_polytope(L.region),
+                         "leaf:" + L.pattern,
+                         {},
+                         full->node(L.node).mass.probability});
       }
       for (NodeId t : resolved.frontier()) {
         const Node& n = resolved.node(t);
         if (!n.dead() && n.mass.probability > 0.0)
-          polys.push_back(
-              {LinearConstraints::from_polytope(n.region), "frontier:" + resolved.path(t), {}});
+          polys.push_back({LinearConstraints::from_polytope(n.region),
+                           "frontier:" + resolved.path(t),
+                           {},
+                           n.mass.probability});
       }
-      // A deterministic spread: the smallest masses first (tails), then every k-th.
+      // A deterministic spread: the smallest masses first (tails), then every k-th. Ordered by
+      // the tree's masses, so that references (adaptive quadrature at d = 3, 2·10⁵-sample tilting
+      // above) are computed for the chosen polytopes only: a d = 3 tree of 1 000 nodes spent
+      // 300 s on references of polytopes it did not test.
       std::vector<std::size_t> pick;
       if (!polys.empty()) {
         std::vector<std::pair<double, std::size_t>> by_mass;
-        for (std::size_t i = 0; i < polys.size(); ++i) {
-          if (polys[i].ref.method.empty())
-            polys[i].ref = reference_mass(g, polys[i].lc, spec.seed, 5000 + i);
-          by_mass.emplace_back(polys[i].ref.p, i);
-        }
+        for (std::size_t i = 0; i < polys.size(); ++i) by_mass.emplace_back(polys[i].tree_mass, i);
         std::sort(by_mass.begin(), by_mass.end());
         const std::size_t K = std::min<std::size_t>(B.estimator_polytopes_for(d), by_mass.size());
         std::set<std::size_t> chosen;
@@ -783,6 +788,9 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
              i += std::max<std::size_t>(1, by_mass.size() / K))
           chosen.insert(by_mass[i].second);
         pick.assign(chosen.begin(), chosen.end());
+        for (std::size_t i : pick)
+          if (polys[i].ref.method.empty())
+            polys[i].ref = reference_mass(g, polys[i].lc, spec.seed, 5000 + i);
       }
       std::vector<std::string> names = mass_estimator_names();
       // "tilting" is the constellation's default for d ≥ 3 even where the factory table does not
