@@ -319,3 +319,39 @@ TEST_CASE("exact_3d_by_slices: P6 and P7", "[exact_2d]") {
   c.upper = Eigen::Vector4d(1, 1, 1, 1);
   CHECK_THAT(exact_3d_by_slices(g7, c).probability, WithinRel(0.17379032942129446, 1e-12));
 }
+
+TEST_CASE("exact_3d_by_slices: a thin safe part of mass 4e-14 stays cheap and agrees with tilting",
+          "[exact_2d]") {
+  // The safe part of leaf 00110100 of the verify study's full-tier case f052 (d = 3), white
+  // coordinates. Its segments were asked for 1e-10 of the total mass, 4e-24, far below the
+  // 2-D masses' rounding noise: every segment recursed to the depth limit and the case ran for
+  // more than 20 minutes. Now 210 evaluations.
+  const double rows[10][5] = {
+      {1, 0, 0, -3.5, 3.5},
+      {-0.34569138376262099, 0.93834826540697791, 0, -3.4999999999999991, 3.5000000000000004},
+      {-0.30337404808722401, 0.11543074528099845, 0.94585407436403424, -3.5000000000000009,
+       3.5000000000000009},
+      {-0.21911904087818082, 0.26974536201453275, 0.93766960364313534, -kInf, 0.013536931800528295},
+      {0.88854215412131676, -0.34514524131694968, 0.3022707441114918, -kInf, -0.22886822918328173},
+      {-0.54283926296308471, 0.010708546007977961, 0.83976833807192919, -kInf, 0.46168495157133477},
+      {-0.1290576221255218, 0.96399645608495965, -0.23249723186942392, -kInf, -0.69515067060981228},
+      {0.97604194901007846, 0.009900144518604527, -0.21735708157572925, -kInf,
+       -0.48853097815118768},
+      {0.26812050302585777, 0.08506876168201441, -0.95962216608572026, -kInf, -0.34475396574395051},
+      {-0.5072741134772204, 0.10531858570130921, 0.85532506645238471, -kInf, 0.086035876135636555}};
+  LinearConstraints c;
+  c.A.resize(10, 3);
+  c.lower.resize(10);
+  c.upper.resize(10);
+  for (int i = 0; i < 10; ++i) {
+    for (int j = 0; j < 3; ++j) c.A(i, j) = rows[i][j];
+    c.lower[i] = rows[i][3];
+    c.upper[i] = rows[i][4];
+  }
+  const Gaussian g(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity());
+  const MassEstimate e = exact_3d_by_slices(g, c);
+  CAPTURE(e.probability, e.error, e.samples);
+  CHECK(e.samples < 20000);
+  // Tilting with 2·10⁶ samples (independent, importance sampling): 4.36487e-14 ± 1.5e-17.
+  CHECK(std::abs(e.probability - 4.3648705304e-14) <= 5 * 1.51e-17);
+}

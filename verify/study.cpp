@@ -169,12 +169,17 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
       ++errors;
       error_cases.push_back({{"case", id}, {"message", r.message}});
     }
-    for (const TestRecord& t : r.tests) {
+    const auto new_row = [&id](const std::string& property, const std::string& name,
+                               const char* kind) {
       Row row;
       row.case_id = id;
-      row.property = t.property;
-      row.name = t.name;
-      row.kind = "test";
+      row.property = property;
+      row.name = name;
+      row.kind = kind;
+      return row;
+    };
+    for (const TestRecord& t : r.tests) {
+      Row row = new_row(t.property, t.name, "test");
       row.statistic = t.statistic;
       row.p = t.p_value;
       if (t.details.contains("power")) {
@@ -185,11 +190,7 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
       pvals.push_back(t.p_value);
     }
     for (const CheckRecord& c : r.checks) {
-      Row row;
-      row.case_id = id;
-      row.property = c.property;
-      row.name = c.name;
-      row.kind = "check";
+      Row row = new_row(c.property, c.name, "check");
       row.checked = c.checked;
       row.violations = c.violations;
       rows.push_back(std::move(row));

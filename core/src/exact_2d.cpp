@@ -827,12 +827,18 @@ MassEstimate exact_3d_by_slices(const Gaussian& g, const LinearConstraints& regi
     coarse[i] = GK::integrate(integrand, pts[i], pts[i + 1], 0, 0.0);
     total += std::abs(coarse[i]);
   }
+  // The target per segment is also floored at its rounding noise: the 2-D masses carry
+  // ~1e-16 absolute error, so the segment's integral carries ~1e-16 · (Φ(t₁) − Φ(t₀)), and a
+  // polytope of total mass 1e-9 asked for 1e-19 per segment: every segment recursed to the
+  // depth limit (a verify full-tier case spent > 20 min on one d = 3 leaf's safe part).
   double integral = 0.0, error = 0.0;
   for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
     if (!(pts[i + 1] > pts[i])) continue;
-    const double tol = coarse[i] == 0.0
-                           ? 1e-10
-                           : std::min(1e-2, std::max(1e-10, 1e-10 * total / std::abs(coarse[i])));
+    const double noise = 1e-16 * (normal_cdf(pts[i + 1]) - normal_cdf(pts[i]));
+    const double tol =
+        coarse[i] == 0.0
+            ? 1e-10
+            : std::min(1e-2, std::max(1e-10, std::max(1e-10 * total, noise) / std::abs(coarse[i])));
     double err = 0.0;
     integral += GK::integrate(integrand, pts[i], pts[i + 1], 12, tol, &err);
     error += err;
