@@ -355,3 +355,81 @@ TEST_CASE("exact_3d_by_slices: a thin safe part of mass 4e-14 stays cheap and ag
   // Tilting with 2·10⁶ samples (independent, importance sampling): 4.36487e-14 ± 1.5e-17.
   CHECK(std::abs(e.probability - 4.3648705304e-14) <= 5 * 1.51e-17);
 }
+
+TEST_CASE("exact-2d log-quadrature: a 1e-4-wide triangle costs a few rules, not 344 000 points",
+          "[exact_2d]") {
+  // A slice of a verify full-tier d = 3 reference (case f062) near a vertex of its polytope:
+  // a triangle of mass 1.5e-9, 1.5e-4 wide in the integration variable. Boost's recursive
+  // Gauss–Kronrod driver bisected both pieces to its depth limit (344 068 evaluations, 40 ms).
+  const double t = -3.0919;
+  const double A[4][3] = {{1, 0, 0},
+                          {-0.402722, 0.915322, 0},
+                          {0.414628, -0.154085, 0.896851},
+                          {-0.896744, 0.071358, -0.436760}};
+  const double lo[4] = {-2.32432, -1.87483, -1.71201, -0.655704};
+  const double hi[4] = {2.46868, 1.27809, 2.16476, -0.249935};
+  LinearConstraints s;
+  s.A.resize(4, 2);
+  s.lower.resize(4);
+  s.upper.resize(4);
+  for (int i = 0; i < 4; ++i) {
+    const double n = std::hypot(A[i][0], A[i][1]);
+    s.A(i, 0) = A[i][0] / n;
+    s.A(i, 1) = A[i][1] / n;
+    s.lower[i] = (lo[i] - A[i][2] * t) / n;
+    s.upper[i] = (hi[i] - A[i][2] * t) / n;
+  }
+  const MassEstimate q = exact_2d_white_mass(s, Exact2dPath::kLogQuadrature);
+  const MassEstimate o = exact_2d_white_mass(s, Exact2dPath::kOwensT);
+  CAPTURE(q.probability, q.error, q.samples, o.probability, o.error);
+  CHECK(q.samples < 2000);
+  CHECK(q.probability > 1e-9);
+  CHECK(std::abs(q.probability - o.probability) <= q.error + o.error);
+  CHECK(q.relative_error < 1e-10);
+}
+
+TEST_CASE("exact_3d_by_slices: a leaf's safe part with thin end slices stays cheap", "[exact_2d]") {
+  // From the verify full tier's case f062 (d = 3, correlated Gaussian): one of the 12
+  // estimator-accuracy references of the case, which together took 40 minutes. The outer
+  // integral needed 772 506 slice masses (15 s), each near-vertex slice up to 344 000
+  // integrand points.
+  const Eigen::Vector3d mean(-0.77744165396632381, 0.40968780146558731, -0.38367614754849266);
+  Eigen::Matrix3d cov;
+  cov << 1.0921208949246199, -0.23356958514428353, 0.57596481001459232, -0.23356958514428353,
+      0.30800060601770052, -0.22722286207226552, 0.57596481001459232, -0.22722286207226552,
+      1.7668665179394383;
+  const double rows[13][5] = {
+      {1, 0, 0, -3.2064590819830827, 1.8024400086569496},
+      {0, 1, 0, -0.6308022992821074, 1.1189975144276907},
+      {0, 0, 1, -2.6593425539060593, 2.4937961152482488},
+      {-4.0957350466696152, -0.04452843418398774, -2.2516599160638102, -kInf, 0.078632879742149692},
+      {-1.1939345267053738, -0.085280310736070106, -5.0409077281486265, -kInf,
+       0.026017227748166012},
+      {3.360175668031844, -1.7938522597112654, -1.3919893002637698, -kInf, -0.00073221444842860709},
+      {-2.4896092046340659, -1.6060202559484904, -1.667879798559126, -kInf, -0.0072304148630920016},
+      {0.024744653622110781, -0.38177879883699017, -4.2976192011764667, -kInf,
+       -0.078738376716833272},
+      {-3.6684886414722397, -0.58305130590654086, -0.087152904007851167, -kInf,
+       -0.17317475113158898},
+      {1.1157115918539284, -0.66692541764289415, -2.4786978517559555, -kInf,
+       -0.00078952642912540484},
+      {0.81351987885425037, 1.3270080777362394, -2.1305782624926319, -kInf, 0.10584895945227901},
+      {1.2731958098309166, 2.2743126659588979, 0.93397598155852235, -kInf, 0.23668225810991902},
+      {1.1805274063423585, -1.6660356144668302, 1.1331303607154, -kInf, -0.047441856344241369}};
+  LinearConstraints c;
+  c.A.resize(13, 3);
+  c.lower.resize(13);
+  c.upper.resize(13);
+  for (int i = 0; i < 13; ++i) {
+    for (int j = 0; j < 3; ++j) c.A(i, j) = rows[i][j];
+    c.lower[i] = rows[i][3];
+    c.upper[i] = rows[i][4];
+  }
+  const Gaussian g(mean, cov);
+  const MassEstimate e = exact_3d_by_slices(g, c);
+  CAPTURE(e.probability, e.error, e.samples);
+  CHECK(e.samples < 20000);
+  CHECK(e.relative_error < 1e-8);
+  // Tilting with 2·10⁶ samples (seed 20261213, stream 1): 4.02195335e-8 ± 1.28e-11.
+  CHECK(std::abs(e.probability - 4.0219533471504304e-08) <= 5 * 1.28e-11);
+}

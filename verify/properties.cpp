@@ -83,7 +83,12 @@ Reference reference_mass(const Gaussian& g, const LinearConstraints& lc, std::ui
   if (d == 3) {
     r.exact = true;
     r.method = "exact_3d_by_slices";
-    r.p = exact_3d_by_slices(g, lc).probability;
+    const MassEstimate e = exact_3d_by_slices(g, lc);
+    r.p = e.probability;
+    // Its quadrature error bound (≥ its rounding floor): enters the z-tests as a standard
+    // deviation, which overstates it, so that a thin polytope's reference cannot make an
+    // honest estimate look biased.
+    r.sd = e.status == MassStatus::kEmpty ? 0.0 : e.error;
     return r;
   }
   TiltingEstimator t(EstimatorOptions{.samples = 200000});
@@ -846,9 +851,10 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
                                    m.relative_error, kMaxQmcRelativeError));
               continue;
             }
-            const double z = (m.probability - P.ref.p) / sd;
+            const double sd_all = std::hypot(sd, P.ref.sd);
+            const double z = (m.probability - P.ref.p) / sd_all;
             double p;
-            json power = relative_power(sd / P.ref.p);
+            json power = relative_power(sd_all / P.ref.p);
             if (m.error_kind == ErrorKind::kThreeSigma) {
               power["dof"] = std::max(1, eo.randomizations - 1);
               const boost::math::students_t tdist(std::max(1, eo.randomizations - 1));
@@ -860,6 +866,7 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
                      {{"estimate", m.probability},
                       {"reference", P.ref.p},
                       {"sd", sd},
+                      {"reference_sd", P.ref.sd},
                       {"reference_method", P.ref.method},
                       {"power", power}});
             auto& cv = coverage[name];

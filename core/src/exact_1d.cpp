@@ -3,10 +3,10 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <boost/math/quadrature/gauss_kronrod.hpp>
 #include <cmath>
 #include <limits>
 
+#include "constellation/adaptive_quadrature.hpp"
 #include "constellation/error.hpp"
 #include "constellation/normal.hpp"
 
@@ -101,15 +101,13 @@ double log_equicorrelated_box_probability(const Eigen::VectorXd& lower,
   const double w_star = f1 > f2 ? x1 : x2;
   const double M = std::max(f1, f2);
   if (!std::isfinite(M)) return -kInf;
-  auto scaled = [&](double w) { return std::exp(log_f(w) - M); };
   // log φ alone falls by more than 800 within 40 units of the maximum.
-  double err_left = 0.0, err_right = 0.0;
-  const double left = boost::math::quadrature::gauss_kronrod<double, 21>::integrate(
-      scaled, w_star - 40.0, w_star, 20, 1e-12, &err_left);
-  const double right = boost::math::quadrature::gauss_kronrod<double, 21>::integrate(
-      scaled, w_star, w_star + 40.0, 20, 1e-12, &err_right);
-  const double integral = left + right;
-  if (error_estimate) *error_estimate = std::max((err_left + err_right) / integral, 1e-15);
+  const double breaks[3] = {w_star - 40.0, w_star, w_star + 40.0};
+  const QuadratureResult q =
+      integrate_adaptive([&](double w) { return std::exp(log_f(w) - M); }, std::span(breaks),
+                         {.relative_tolerance = 1e-12, .max_intervals = 2000});
+  const double integral = q.value;
+  if (error_estimate) *error_estimate = std::max(q.error / integral, 1e-15);
   return M + std::log(integral);
 }
 

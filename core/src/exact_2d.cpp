@@ -4,13 +4,13 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
-#include <boost/math/quadrature/gauss_kronrod.hpp>
 #include <cassert>
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <vector>
 
+#include "constellation/adaptive_quadrature.hpp"
 #include "constellation/error.hpp"
 #include "constellation/normal.hpp"
 
@@ -592,17 +592,13 @@ MassEstimate log_quadrature_mass(const HalfPlanes& hp, const Edges& edges,
   else
     merged.push_back(pts.back());
   pts.swap(merged);
-  auto scaled = [&](double t) { return std::exp(f(t) - M); };
-  double integral = 0.0, error = 0.0;
-  int pieces = 0;
-  for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
-    if (!(pts[i + 1] > pts[i])) continue;
-    double err = 0.0;
-    integral += boost::math::quadrature::gauss_kronrod<double, 21>::integrate(
-        scaled, pts[i], pts[i + 1], 12, 1e-11, &err);
-    error += err;
-    ++pieces;
-  }
+  // Adaptive Gauss–Kronrod over the pieces (adaptive_quadrature.hpp: Boost's own adaptive
+  // driver ran to its depth limit on pieces narrower than ≈ 1e-4).
+  const QuadratureResult q =
+      integrate_adaptive([&](double t) { return std::exp(f(t) - M); }, pts,
+                         {.relative_tolerance = 1e-11, .max_intervals = 400});
+  const double integral = q.value, error = q.error;
+  const int pieces = q.intervals;
   est.samples = f.evaluations;
   est.iterations = pieces;
   if (!(integral > 0.0)) {
@@ -799,7 +795,7 @@ MassEstimate exact_3d_by_slices(const Gaussian& g, const LinearConstraints& regi
   slice.lower.resize(static_cast<Eigen::Index>(planar.size()));
   slice.upper.resize(static_cast<Eigen::Index>(planar.size()));
   std::int64_t evaluations = 0;
-  auto integrand = [&](double t) {
+  auto slice_mass = [&](double t) {
     ++evaluations;
     for (std::size_t r = 0; r < planar.size(); ++r) {
       const int i = planar[r];
@@ -810,39 +806,35 @@ MassEstimate exact_3d_by_slices(const Gaussian& g, const LinearConstraints& regi
       slice.lower[ri] = (w.lower[i] - w.A(i, 2) * t) / norm;
       slice.upper[ri] = (w.upper[i] - w.A(i, 2) * t) / norm;
     }
-    const MassEstimate s = exact_2d_white_mass(slice, Exact2dPath::kAuto);
+    return exact_2d_white_mass(slice, Exact2dPath::kAuto);
+  };
+  auto integrand = [&](double t) {
+    const MassEstimate s = slice_mass(t);
     return s.status == MassStatus::kEmpty ? 0.0 : normal_pdf(t) * s.probability;
   };
   // Between consecutive vertex heights the slice's combinatorics are fixed and the integrand
-  // is analytic, but it carries the 2-D triangle sum's rounding noise (absolute, ~1e-17): a
-  // relative tolerance per segment cannot be met on segments whose mass is tiny against the
-  // whole, and the adaptive recursion then ran to its depth limit (2^15 cells of 21 nested 2-D
-  // masses: minutes per polytope). So a first non-adaptive pass estimates each segment, and
-  // each is then refined to 1e-10 relative to the whole mass (or to itself, if larger).
-  using GK = boost::math::quadrature::gauss_kronrod<double, 21>;
-  std::vector<double> coarse(pts.size(), 0.0);
-  double total = 0.0;
-  for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
-    if (!(pts[i + 1] > pts[i])) continue;
-    coarse[i] = GK::integrate(integrand, pts[i], pts[i + 1], 0, 0.0);
-    total += std::abs(coarse[i]);
-  }
-  // The target per segment is also floored at its rounding noise: the 2-D masses carry
-  // ~1e-16 absolute error, so the segment's integral carries ~1e-16 · (Φ(t₁) − Φ(t₀)), and a
-  // polytope of total mass 1e-9 asked for 1e-19 per segment: every segment recursed to the
-  // depth limit (a verify full-tier case spent > 20 min on one d = 3 leaf's safe part).
-  double integral = 0.0, error = 0.0;
-  for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
-    if (!(pts[i + 1] > pts[i])) continue;
-    const double noise = 1e-16 * (normal_cdf(pts[i + 1]) - normal_cdf(pts[i]));
-    const double tol =
-        coarse[i] == 0.0
-            ? 1e-10
-            : std::min(1e-2, std::max(1e-10, std::max(1e-10 * total, noise) / std::abs(coarse[i])));
-    double err = 0.0;
-    integral += GK::integrate(integrand, pts[i], pts[i + 1], 12, tol, &err);
-    error += err;
-  }
+  // is analytic, so the vertex heights are the initial partition of a globally adaptive rule
+  // (adaptive_quadrature.hpp) asked for 1e-10 of the whole mass. The slices' 2-D masses carry
+  // their own rounding error (owens-t ~1e-15 absolute, log-quadrature ~1e-11 relative), which
+  // no refinement removes: its integral ∫ φ(t) err₂(t) dt, by one rule per segment, is the
+  // floor of the target and of the reported error. (Per-segment relative targets with Boost's
+  // recursive driver reached its depth limit on thin parts: > 20 min for one 4e-14 safe part
+  // of a verify full-tier leaf, 40 min for another case's 12 references.)
+  double noise = 0.0;
+  for (std::size_t i = 0; i + 1 < pts.size(); ++i)
+    if (pts[i + 1] > pts[i])
+      noise += gauss_kronrod_21(
+                   [&](double t) {
+                     const MassEstimate s = slice_mass(t);
+                     return s.status == MassStatus::kEmpty ? 0.0 : normal_pdf(t) * s.error;
+                   },
+                   pts[i], pts[i + 1])
+                   .value;
+  noise = std::abs(noise);
+  const QuadratureResult q = integrate_adaptive(
+      integrand, pts,
+      {.absolute_tolerance = noise, .relative_tolerance = 1e-10, .max_intervals = 500});
+  const double integral = q.value, error = std::max(q.error, noise);
   est.samples = evaluations;
   if (!(integral > 0.0)) {
     est.status = MassStatus::kEmpty;
@@ -850,7 +842,7 @@ MassEstimate exact_3d_by_slices(const Gaussian& g, const LinearConstraints& regi
   }
   est.probability = integral;
   est.log_probability = std::log(integral);
-  est.error = std::max(error, 1e-15);
+  est.error = error;
   est.relative_error = est.error / integral;
   return est;
 }
