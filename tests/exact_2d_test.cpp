@@ -62,6 +62,22 @@ LinearConstraints rotated(const LinearConstraints& c, double angle) {
   return out;
 }
 
+// Rows {a₁, a₂, a₃, lower, upper} of a d = 3 region, as dumped from a verify case.
+template <std::size_t M>
+LinearConstraints rows_3d(const double (&r)[M][5]) {
+  LinearConstraints c;
+  c.A.resize(M, 3);
+  c.lower.resize(M);
+  c.upper.resize(M);
+  for (std::size_t i = 0; i < M; ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    for (int j = 0; j < 3; ++j) c.A(k, j) = r[i][j];
+    c.lower[k] = r[i][3];
+    c.upper[k] = r[i][4];
+  }
+  return c;
+}
+
 }  // namespace
 
 TEST_CASE("Owen's T against mpmath (30 digits)", "[exact_2d][owens_t]") {
@@ -339,15 +355,7 @@ TEST_CASE("exact_3d_by_slices: a thin safe part of mass 4e-14 stays cheap and ag
        -0.48853097815118768},
       {0.26812050302585777, 0.08506876168201441, -0.95962216608572026, -kInf, -0.34475396574395051},
       {-0.5072741134772204, 0.10531858570130921, 0.85532506645238471, -kInf, 0.086035876135636555}};
-  LinearConstraints c;
-  c.A.resize(10, 3);
-  c.lower.resize(10);
-  c.upper.resize(10);
-  for (int i = 0; i < 10; ++i) {
-    for (int j = 0; j < 3; ++j) c.A(i, j) = rows[i][j];
-    c.lower[i] = rows[i][3];
-    c.upper[i] = rows[i][4];
-  }
+  const LinearConstraints c = rows_3d(rows);
   const Gaussian g(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity());
   const MassEstimate e = exact_3d_by_slices(g, c);
   CAPTURE(e.probability, e.error, e.samples);
@@ -416,15 +424,7 @@ TEST_CASE("exact_3d_by_slices: a leaf's safe part with thin end slices stays che
       {0.81351987885425037, 1.3270080777362394, -2.1305782624926319, -kInf, 0.10584895945227901},
       {1.2731958098309166, 2.2743126659588979, 0.93397598155852235, -kInf, 0.23668225810991902},
       {1.1805274063423585, -1.6660356144668302, 1.1331303607154, -kInf, -0.047441856344241369}};
-  LinearConstraints c;
-  c.A.resize(13, 3);
-  c.lower.resize(13);
-  c.upper.resize(13);
-  for (int i = 0; i < 13; ++i) {
-    for (int j = 0; j < 3; ++j) c.A(i, j) = rows[i][j];
-    c.lower[i] = rows[i][3];
-    c.upper[i] = rows[i][4];
-  }
+  const LinearConstraints c = rows_3d(rows);
   const Gaussian g(mean, cov);
   const MassEstimate e = exact_3d_by_slices(g, c);
   CAPTURE(e.probability, e.error, e.samples);

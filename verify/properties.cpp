@@ -464,7 +464,6 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
         sds.push_back(L.mass_sd);
         sum += L.mass;
         var += L.mass_sd * L.mass_sd;
-        if (std::abs(L.walk_p - L.mass) > 1e-9 + 6.0 * L.mass_sd) ++walk_mismatch;
         const double expected = L.walk_p * static_cast<double>(mc.accepted);
         if (expected >= 100.0 && static_cast<double>(mc.accepted) - expected >= 100.0) {
           const stats::ZTest z = stats::binomial_z_test(k, mc.accepted, L.walk_p, L.mass_sd);
@@ -486,8 +485,21 @@ CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
       const double tol = std::max(6.0 * std::sqrt(var), 1e-9);
       rec.check(kLeafProbabilities, "probabilities_sum_to_one", 1,
                 std::abs(sum - 1.0) > tol ? 1 : 0, {{"sum", sum}, {"tolerance", tol}});
+      // The walk's law over the leaves of a fully built tree is the leaf masses normalised by
+      // their sum S, exactly (each node's weight is the sum of its children's): to rounding.
+      // Against the root's own mass it differs by S − 1, the summed estimation error of all
+      // leaves (checked above), which a leaf's own sd does not cover (case f058 of the full
+      // tier: S = 1.0002, a leaf of 0.03 with sd 4e-7 was 6e-6 off).
+      double worst_walk = 0.0;
+      for (const LeafData& L : leaves) {
+        const double expect = L.mass / sum;
+        const double dev = std::abs(L.walk_p - expect) / std::max(expect, 1e-300);
+        worst_walk = std::max(worst_walk, dev);
+        if (dev > 1e-9) ++walk_mismatch;
+      }
       rec.check(kLeafProbabilities, "walk_law_equals_leaf_masses",
-                static_cast<std::int64_t>(leaves.size()), walk_mismatch);
+                static_cast<std::int64_t>(leaves.size()), walk_mismatch,
+                {{"worst_relative_deviation", worst_walk}, {"leaf_mass_sum", sum}});
     }
 
     // ── safe masses of the leaves: the exact law π over leaves ─────────────────────────────

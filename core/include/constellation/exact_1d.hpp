@@ -32,8 +32,8 @@ std::unique_ptr<MassEstimator> make_exact_1d_estimator(const EstimatorOptions& o
 // log P(lower_i ≤ X_i ≤ upper_i for all i) for X ~ N(0, Σ), Σ_ii = 1, Σ_ij = rho (i ≠ j),
 // 0 ≤ rho < 1, limits may be ±∞. One-factor representation X_i = √ρ W + √(1 − ρ) E_i (Tong
 // 1990, §8.2.5): P = ∫ φ(w) Π_i [Φ((u_i − √ρ w)/√(1−ρ)) − Φ((l_i − √ρ w)/√(1−ρ))] dw, whose
-// log-integrand is concave (Prékopa); integrated by adaptive Gauss–Kronrod (21 points) on
-// either side of its maximum, in log space. Relative accuracy ≈ 1e-13. `error_estimate`, when
+// log-integrand is concave (Prékopa); integrated by globally adaptive Gauss–Kronrod (21
+// points, adaptive_quadrature.hpp) from either side of its maximum, in log space. Relative accuracy ≈ 1e-13. `error_estimate`, when
 // non-null, receives the quadrature's relative error estimate.
 double log_equicorrelated_box_probability(const Eigen::VectorXd& lower,
                                           const Eigen::VectorXd& upper, double rho,

@@ -19,8 +19,9 @@
 //   "log-quadrature"  for far tails: with u the direction of the polygon's closest point and
 //              w ⊥ u, P = ∫ φ(t) [Φ(r₊(t)) − Φ(r₋(t))] dt over the polygon's extent in t. The
 //              log-integrand is concave (Prékopa), so its maximum M is found by golden
-//              section; exp(log-integrand − M) is integrated by adaptive Gauss–Kronrod (21
-//              points) on pieces split at the vertices and at the maximum. log P = M + log I
+//              section; exp(log-integrand − M) is integrated by globally adaptive
+//              Gauss–Kronrod (21 points, adaptive_quadrature.hpp) from pieces split at the
+//              vertices and at the maximum. log P = M + log I
 //              keeps full relative accuracy far below the smallest double (cdf-cases P5b).
 //   "interval" when all edges are parallel (a strip or a half-plane): log_normal_interval.
 //
@@ -72,9 +73,11 @@ MassEstimate exact_2d_white_mass(const LinearConstraints& white, Exact2dPath pat
 
 // Reference for d = 3 (cdf-cases.md P6, P7): in white coordinates, adaptive Gauss–Kronrod over
 // z₃ of the exact 2-D mass of each slice, split at the z₃-coordinates of the polytope's
-// vertices (where the slice changes shape). Requested relative accuracy 1e-10 (typically ~1e-12)
-// for masses above ~1e-10 (the slices are computed by the owens-t path when they are not in a far
-// tail). Slow (tens of milliseconds); for tests and benchmarks, not registered as an estimator.
+// vertices (where the slice changes shape), globally adaptive (adaptive_quadrature.hpp).
+// Requested relative accuracy 1e-10, floored at the slices' own rounding integrated over z₃,
+// ∫ φ(t) err₂(t) dt (owens-t slices: ~1e-15 absolute each; far-tail slices by log-quadrature:
+// relative), which is also the floor of the reported error. Typically 100–500 slice masses
+// (milliseconds); for tests, benchmarks and the verify study, not registered as an estimator.
 MassEstimate exact_3d_by_slices(const Gaussian& g, const LinearConstraints& region);
 
 }  // namespace constellation
