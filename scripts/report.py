@@ -1201,7 +1201,7 @@ def section_verify(R, verify_dir, machine):
         for name, p in sorted(doc["properties"].items()):
             pw = p.get("power") or {}
             for unit, label in (("relative", "relative error of the tested probability"),
-                                ("cdf_distance", "sup |F − G| between the laws")):
+                                ("cdf_distance", "sup \\|F − G\\| between the laws")):
                 q = pw.get(unit)
                 if q:
                     power_rows.append((name, label, q.get("tests"), fmt_num(q.get("best")),
