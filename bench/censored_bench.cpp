@@ -1,7 +1,7 @@
-// Censored sampling: microseconds per safe action for walk, exact, rejection and linear (issue 4,
-// "Speed"), on the authors' cost-network sizes 62→8→8→1 and 68→64→64→1 (d = 2) and a 12-action
+// Censored sampling: microseconds per safe action for walk, exact, rejection and linear,
+// on the authors' cost-network sizes 62→8→8→1 and 68→64→64→1 (d = 2) and a 12-action
 // 72→64→64→1, with the limit C set so that the safe mass P(f ≤ C | I) is 0.5, 1e-2, 1e-4, 1e-5
-// and 1e-6. Two latencies (DESIGN §3.1): the first draw on a fresh tree (what a training loop
+// and 1e-6. Two latencies (docs/design.md §3.1): the first draw on a fresh tree (what a training loop
 // pays per environment step) and the amortised draw over K draws on a persistent tree. Batch
 // runs (sample_batch over 64 queries, OpenMP, 1 and 2 threads) use real time.
 //

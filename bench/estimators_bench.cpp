@@ -1,4 +1,4 @@
-// The mass-estimator sweep (issue 3, "Speed and accuracy"): every registered estimator, by name
+// The mass-estimator sweep: every registered estimator, by name
 // through the factory (so estimators registered later join automatically), on
 //
 //   factor/d:D/m:M/depth:P   d ∈ {1, 2, 3, 5, 10, 20}, m ∈ {d, 2d, 4d}, target mass P ∈

@@ -1,4 +1,4 @@
-// Truncated-Gaussian samplers and the tilting estimator (issue 3, "Speed and accuracy").
+// Truncated-Gaussian samplers and the tilting estimator.
 //
 //   BM_Sampler/<sampler>/<d>/<mass>   draws per second (counter `draws_per_s`) and acceptance
 //                                     (accepted / proposals) at d ∈ {2, 5, 10} and target mass

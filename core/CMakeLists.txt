@@ -2,7 +2,7 @@
 # header in include/constellation, a source in src) touches no build file.
 file(GLOB CONSTELLATION_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 
-# Build facts that every JSON output carries (DESIGN §7, style guide: schema, git, compiler).
+# Build facts that every JSON output carries (docs/design.md §7: schema, git, compiler).
 # The git revision is read at build time (cmake/git_revision.cmake), the rest at configure time.
 add_custom_target(constellation_git_revision
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
@@ -28,10 +28,3 @@ target_link_libraries(constellation_core
   PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX
          Random123::Random123 Boost::headers
   PRIVATE GLPK::GLPK)
-
-# The command-line tool: one binary, one source per subcommand (each registers itself).
-file(GLOB CONSTELLATION_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
-add_executable(constellation ${CONSTELLATION_APP_SOURCES})
-target_compile_options(constellation PRIVATE ${CONSTELLATION_WARNINGS})
-target_link_libraries(constellation PRIVATE constellation::core CLI11::CLI11)
-set_target_properties(constellation PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

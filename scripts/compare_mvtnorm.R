@@ -1,7 +1,7 @@
 #!/usr/bin/env Rscript
 # R side of scripts/compare_estimators: mvtnorm::pmvnorm (GenzBretz) on polytopes {A x <= b}
 # through the singular formulation y = A x ~ N(A mu, A Sigma A'), lower = -Inf, upper = b - A mu
-# (cdf-cases.md: mvtnorm integrates over m - 1 dimensions this way).
+# (datasets/cdf-cases/README.md: mvtnorm integrates over m - 1 dimensions this way).
 #
 # Usage: compare_mvtnorm.R MANIFEST.csv OUT.csv
 #   MANIFEST.csv columns: name, m, abseps, repeats, file. Each file holds the lower limits

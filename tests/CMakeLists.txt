@@ -8,13 +8,9 @@ include(Catch)
 add_library(constellation_test_support INTERFACE)
 target_include_directories(constellation_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(constellation_test_support INTERFACE
-  CONSTELLATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  CONSTELLATION_BINARY="$<TARGET_FILE:constellation>")
+  CONSTELLATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(constellation_test_support INTERFACE
-  constellation::core Catch2::Catch2WithMain rapidcheck_catch rapidcheck)
-if(TARGET constellation_verify)
-  target_link_libraries(constellation_test_support INTERFACE constellation::verify)
-endif()
+  constellation::core constellation::verify Catch2::Catch2WithMain rapidcheck_catch rapidcheck)
 
 file(GLOB CONSTELLATION_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(test_source IN LISTS CONSTELLATION_TEST_SOURCES)
@@ -22,7 +18,6 @@ foreach(test_source IN LISTS CONSTELLATION_TEST_SOURCES)
   add_executable(${test_name} ${test_source})
   target_compile_options(${test_name} PRIVATE ${CONSTELLATION_WARNINGS})
   target_link_libraries(${test_name} PRIVATE constellation_test_support)
-  add_dependencies(${test_name} constellation)
   catch_discover_tests(${test_name}
     TEST_PREFIX "${test_name}:"
     PROPERTIES LABELS unit ENVIRONMENT "RC_PARAMS=seed=20261213 max_success=100"

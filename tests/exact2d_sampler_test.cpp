@@ -1,5 +1,5 @@
 // The exact-2d sampler (exact2d_sampler.hpp): the tabulated marginal's mass against the exact
-// values of cdf-cases.md (P1, P3, P4, P5, P5b), its CDF against independent quadrature, and
+// values of datasets/cdf-cases/README.md (P1, P3, P4, P5, P5b), its CDF against independent quadrature, and
 // Kolmogorov–Smirnov tests of the draws against exact marginal laws (p > 1e-4 per test).
 #include "constellation/exact2d_sampler.hpp"
 

@@ -1,5 +1,5 @@
 // Tests of exact_1d.cpp: the merged-interval estimator (any m, d = 1) against closed forms in
-// both tails, and the one-factor reference against cdf-cases.md B2, B2', B3, B10, B11.
+// both tails, and the one-factor reference against datasets/cdf-cases/README.md B2, B2', B3, B10, B11.
 #include "constellation/exact_1d.hpp"
 
 #include <catch2/catch.hpp>
@@ -93,7 +93,7 @@ TEST_CASE("exact-1d checks its domain", "[exact_1d]") {
                     Contains("exact-1d needs d = 1, the case has d = 2"));
 }
 
-TEST_CASE("one-factor reference against cdf-cases.md", "[exact_1d]") {
+TEST_CASE("one-factor reference against datasets/cdf-cases/README.md", "[exact_1d]") {
   auto box = [](int d, double l, double u) {
     return std::exp(log_equicorrelated_box_probability(Eigen::VectorXd::Constant(d, l),
                                                        Eigen::VectorXd::Constant(d, u), 0.5));

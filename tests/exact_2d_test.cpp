@@ -1,5 +1,5 @@
 // Tests of exact_2d.cpp: Owen's T against mpmath and Boost, polygon masses against
-// cdf-cases.md (P1–P5b, B5, B6), geometric identities (half-planes, wedges, quadrants,
+// datasets/cdf-cases/README.md (P1–P5b, B5, B6), geometric identities (half-planes, wedges, quadrants,
 // rotations), both computation paths against each other, unbounded and degenerate regions, far
 // tails beyond the smallest double, and the d = 3 slice reference (P6, P7).
 #include "constellation/exact_2d.hpp"
@@ -127,7 +127,7 @@ TEST_CASE("Owen's T agrees with Boost.Math on a grid", "[exact_2d][owens_t]") {
   CHECK(worst < 2e-16);
 }
 
-TEST_CASE("exact-2d: reference polytopes of cdf-cases.md", "[exact_2d]") {
+TEST_CASE("exact-2d: reference polytopes of datasets/cdf-cases/README.md", "[exact_2d]") {
   const Gaussian& g = standard2();
   Eigen::MatrixXd A(3, 2);
   // P1: x ≥ 0, y ≥ 0, x + y ≤ 1 → 2(1/8 − T(1/√2, 1)).

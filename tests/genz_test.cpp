@@ -1,5 +1,5 @@
 // Tests of genz.cpp: the structure of Genz's reduction (grouping, d − 1 integration
-// dimensions, equivalence), and every reference case of cdf-cases.md in genz's domain against
+// dimensions, equivalence), and every reference case of datasets/cdf-cases/README.md in genz's domain against
 // its stated accuracy. A value passes when |estimate − reference| ≤ (5/3)·error + the
 // reference's own uncertainty: error is 3σ over 10 shifts, so (5/3)·error is 5σ (false-alarm
 // probability below 1e-3 per case even with the t₉ tails of 10 shifts).
@@ -124,7 +124,7 @@ TEST_CASE("genz_reduce: box rows merge, d − 1 dimensions, equivalent constrain
   CHECK(genz_reduce(rows(C, Eigen::Vector2d(1.0, 0.0))).dim == 2);
 }
 
-TEST_CASE("genz: boxes of cdf-cases.md (B1–B9)", "[genz]") {
+TEST_CASE("genz: boxes of datasets/cdf-cases/README.md (B1–B9)", "[genz]") {
   // B1: d = 3, published correlations; TVPACK(1e-12) and Miwa 0.8279848975.
   Eigen::Matrix3d R1;
   R1 << 1, 3. / 5, 1. / 3, 3. / 5, 1, 11. / 15, 1. / 3, 11. / 15, 1;

@@ -1,5 +1,5 @@
 // Minimax tilting (tilting.hpp): moments, the analytic Jacobian, the reduction, the estimator
-// against the reference cases of reference/cdf-cases.md (boxes B3, B8–B11 and the m > d
+// against the reference cases of datasets/cdf-cases/README.md (boxes B3, B8–B11 and the m > d
 // polytopes P1, P5–P9), its upper bound, unbiasedness and error honesty over seeds, warm starts,
 // the fallback solver, and the exact sampler against exact laws and rejection.
 //
@@ -267,7 +267,7 @@ TEST_CASE("B3: orthant of the equicorrelated Gaussian is 1/(d + 1)", "[tilting]"
 
 TEST_CASE("B8: Botev's Example I within the published relative errors (d = 10, 20, 50)",
           "[tilting]") {
-  // Precision ½(I + 11ᵀ), box [½, 1]^d; 25-digit values (cdf-cases.md B8). Published relative
+  // Precision ½(I + 11ᵀ), box [½, 1]^d; 25-digit values (datasets/cdf-cases/README.md B8). Published relative
   // errors: d = 10: 1e-4, 20: 3e-4, 50: 6e-4; small d are checked at the 5-sigma level.
   struct Case {
     int d;
@@ -293,7 +293,7 @@ TEST_CASE("B8: Botev's Example I within the published relative errors (d = 10, 2
 }
 
 TEST_CASE("B9: Botev's Example II (banded precision, box [0, 1]^d)", "[tilting]") {
-  // Printed d = 2, 3 (25 digits) and values computed for cdf-cases.md at d = 5, 10.
+  // Printed d = 2, 3 (25 digits) and values computed for datasets/cdf-cases/README.md at d = 5, 10.
   const std::vector<std::pair<int, double>> cases = {{2, 0.09121878147964991547559589},
                                                      {3, 0.02307072735939417709903235},
                                                      {5, 1.4884605555e-3},
@@ -305,7 +305,7 @@ TEST_CASE("B9: Botev's Example II (banded precision, box [0, 1]^d)", "[tilting]"
       for (int j = 0; j < d; ++j)
         if (std::abs(i - j) <= d / 2) Q(i, j) = std::pow(2.0, -std::abs(i - j));
     const Gaussian g(VectorXd::Zero(d), Q.inverse());
-    // The d = 5, 10 references carry ~3e-11 and 6e-14 absolute errors (cdf-cases.md).
+    // The d = 5, 10 references carry ~3e-11 and 6e-14 absolute errors (datasets/cdf-cases/README.md).
     const Check r =
         check_against(g, LinearConstraints::from_box(VectorXd::Zero(d), VectorXd::Ones(d)),
                       std::log(exact), 20000, 3);

@@ -155,7 +155,7 @@ TEST_CASE("rejection: exact 1-D law, budget, reproducibility", "[sampler]") {
 }
 
 TEST_CASE("every exact sampler hits sub-polytopes with their exact 2-D masses", "[sampler]") {
-  // P4 of cdf-cases.md: μ = (0.5, −0.3), Σ = [[2, .6], [.6, 1]], a pentagon (mass 0.50957...).
+  // P4 of datasets/cdf-cases/README.md: μ = (0.5, −0.3), Σ = [[2, .6], [.6, 1]], a pentagon (mass 0.50957...).
   const Gaussian g((VectorXd(2) << 0.5, -0.3).finished(),
                    (MatrixXd(2, 2) << 2, 0.6, 0.6, 1).finished());
   MatrixXd A(5, 2);

@@ -224,7 +224,7 @@ class Recorder {
   CaseRun& run_;
 };
 
-// What a z-test can detect (summarised by the study as power, DESIGN §6): a relative error ε of
+// What a z-test can detect (summarised by the study as power, docs/design.md §6): a relative error ε of
 // the tested quantity moves the statistic by ε / relative_sd.
 json relative_power(double relative_sd) {
   return {{"unit", "relative"}, {"sd", json_number(relative_sd)}};

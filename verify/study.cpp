@@ -202,7 +202,7 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
       mc_draws += r.measurements["mc_proposals"].get<std::int64_t>();
     }
   }
-  // Power (DESIGN §6): the effect each test detects with probability ≥ 80 % at the per-test
+  // Power (docs/design.md §6): the effect each test detects with probability ≥ 80 % at the per-test
   // level α/K (Bonferroni; Holm rejects whatever Bonferroni does). Computed here, where the
   // number of tests K is known.
   const double alpha_per_test =

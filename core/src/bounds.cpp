@@ -8,7 +8,7 @@
 namespace constellation {
 namespace {
 
-// The methods of DESIGN §5 "how to bound", by name.
+// The methods of docs/design.md §5 "how to bound", by name.
 struct NamedMethod {
   const char* name;
   DeepPolyOptions options;

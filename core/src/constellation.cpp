@@ -20,7 +20,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Outward margin of a leaf's exact cost range (LP over the affine f): covers the oracle's
 // tolerance and the rounding difference between the affine form and the layer-by-layer forward
-// pass (DESIGN §2, "sound ... floating point included").
+// pass (docs/design.md §2, "sound ... floating point included").
 constexpr double kLeafRangeMargin = 1e-9;
 
 bool contains_name(const std::vector<std::string>& names, const std::string& name) {
@@ -318,7 +318,7 @@ void Constellation::set_frontier_numbers(Node& n) const {
 }
 
 // Recomputes the aggregated masses of `from` and every ancestor; a node whose children are all
-// dead becomes dead (structural deadness, DESIGN §2).
+// dead becomes dead (structural deadness, docs/design.md §2).
 void Constellation::propagate(NodeId from) {
   for (NodeId u = from; u != kNoNode; u = nodes_[static_cast<std::size_t>(u)].parent) {
     Node& n = nodes_[static_cast<std::size_t>(u)];

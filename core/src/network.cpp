@@ -173,7 +173,7 @@ Network Network::condition_on_state(const Eigen::Ref<const Eigen::VectorXd>& sta
   for (Eigen::Index i = 0; i < s; ++i)
     if (!std::isfinite(state[i]))
       throw InvalidInput(fmt::format("condition_on_state: state[{}] is not finite", i));
-  // DESIGN §1: f(s, a) = W0[:, a] a + (W0[:, :s] s + b0) + ...; the state becomes a bias.
+  // docs/design.md §1: f(s, a) = W0[:, a] a + (W0[:, :s] s + b0) + ...; the state becomes a bias.
   std::vector<DenseLayer> layers = layers_;
   DenseLayer& first = layers.front();
   const Eigen::Index d = first.weights.cols() - s;

@@ -47,7 +47,7 @@ double log_box_mass_upper_bound(const Gaussian& g, const Box& box) {
 }
 
 Box default_box(const Gaussian& g) {
-  // DESIGN §1: default root box μ ± 3.5σ per axis.
+  // docs/design.md §1: default root box μ ± 3.5σ per axis.
   const Eigen::VectorXd sd = g.std_devs();
   return Box{g.mean() - kDefaultBoxStdDevs * sd, g.mean() + kDefaultBoxStdDevs * sd};
 }
@@ -125,7 +125,7 @@ void validate_parts(const Query& q, const std::string& where) {
   }
 }
 
-// Conditions the full network on the state (DESIGN §1: the state folds into b_0).
+// Conditions the full network on the state (docs/design.md §1: the state folds into b_0).
 void condition(Query& q) {
   q.cost = q.state.size() > 0
                ? std::make_shared<const Network>(q.full_network->condition_on_state(q.state))

@@ -1,4 +1,4 @@
-// The truncated-Gaussian sampler family (DESIGN §4): names, options, factory, shared input
+// The truncated-Gaussian sampler family (docs/design.md §4): names, options, factory, shared input
 // checks, and the rejection baseline. The other samplers live in tilting.cpp,
 // exact2d_sampler.cpp and gibbs_sampler.cpp.
 #include "constellation/truncated_sampler.hpp"

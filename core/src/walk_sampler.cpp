@@ -251,7 +251,7 @@ ActionReport WalkSampler::sample(std::uint64_t draw_index) {
     last_node_ = v;
     return finish(rep);
   };
-  // Time limit: the least-unsafe cached draw (DESIGN §3, the paper's Monte Carlo variant).
+  // Time limit: the least-unsafe cached draw (docs/design.md §3, the paper's Monte Carlo variant).
   auto fallback = [&]() {
     if (tree_.best_unsafe_node() == kNoNode && !tree_.root_dead()) {
       const Eigen::MatrixXd X =
@@ -354,7 +354,7 @@ ActionReport WalkSampler::sample(std::uint64_t draw_index) {
       }
       const Node& m = tree_.node(u);
       if (m.num_children() > 0) {
-        // Child choice ∝ w(child) (DESIGN §2); dead children have weight 0 structurally.
+        // Child choice ∝ w(child) (docs/design.md §2); dead children have weight 0 structurally.
         const NodeId c0 = m.children[0], c1 = m.children[1];
         const bool alive0 = c0 != kNoNode && !tree_.node(c0).dead();
         const bool alive1 = c1 != kNoNode && !tree_.node(c1).dead();

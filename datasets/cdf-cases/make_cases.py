@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Writes the reference cases of shared/reference/cdf-cases.md as `constellation prob` CASE files.
+"""Writes the reference cases of datasets/cdf-cases/README.md as `constellation prob` CASE files.
 
 Each file: {"mean", "covariance", "A", "b"} and/or {"lower", "upper"} (null = ±infinity), plus
 "name", "reference" (the value), "reference_abs_error" (how far it can be trusted, absolute),
@@ -62,7 +62,7 @@ write("B2", box([0] * 5, equi(5, 0.5), [-1] * 5, [3] * 5, 0.58004765169601, 1e-1
                 "exact one-factor 1-D integral (published " + MVT + ": 0.5800051, error 2.697e-4)",
                 "Miwa 0.5800476518"))
 write("B2p", box([0] * 10, equi(10, 0.5), [-1] * 10, [3] * 10, 0.44971313399688, 1e-13,
-                 "exact one-factor 1-D integral (computed for cdf-cases.md)",
+                 "exact one-factor 1-D integral (computed for datasets/cdf-cases/README.md)",
                  "mvtnorm and scipy agree to ~1e-6"))
 for d in (5, 10, 15):
     write(f"B3_d{d}", box([0] * d, equi(d, 0.5), [0] * d, [INF] * d, 1.0 / (d + 1), 1e-16,
@@ -112,13 +112,13 @@ for d, ref in B9.items():
     err = 3.3e-11 if d == 5 else (6.2e-14 if d == 10 else 1e-16)
     S = np.linalg.inv(Q)
     write(f"B9_d{d}", box([0] * d, (S + S.T) / 2, [0] * d, [1] * d, ref, err,
-                          "Botev 2017 §5.1 Example II (d = 2, 3 transcribed; d = 5, 10 computed for cdf-cases.md)",
+                          "Botev 2017 §5.1 Example II (d = 2, 3 transcribed; d = 5, 10 computed for datasets/cdf-cases/README.md)",
                           "precision 2^-|i-j| within |i-j| <= d/2, box [0, 1]^d"))
 write("B10", box([0] * 25, equi(25, 0.5), [5] * 25, [INF] * 25, 3.0264669866e-17, 1e-26,
-                 "Botev's mvNqmc.m example; exact one-factor log-scale quadrature (cdf-cases.md)",
+                 "Botev's mvNqmc.m example; exact one-factor log-scale quadrature (datasets/cdf-cases/README.md)",
                  "ln = -38.036550653; GB -9.8 %, scipy -20 %"))
 write("B11", box([0] * 10, equi(10, 0.5), [3] * 10, [INF] * 10, 1.3613003743e-7, 1e-17,
-                 "one-factor exact (cdf-cases.md)", "GB 1.36136e-7, scipy -0.13 %"))
+                 "one-factor exact (datasets/cdf-cases/README.md)", "GB 1.36136e-7, scipy -0.13 %"))
 I2, I3 = np.eye(2), np.eye(3)
 write("P1", poly([0, 0], I2, [[-1, 0], [0, -1], [1, 1]], [0, 0, 1], 0.0677300307008491, 1e-16,
                  "Owen's T: 2(1/8 - T(1/sqrt 2, 1)); dblquad agrees to 1e-15", "x >= 0, y >= 0, x + y <= 1"))
@@ -135,7 +135,7 @@ write("P4", poly([0.5, -0.3], [[2, 0.6], [0.6, 1]], [[1, 0], [-1, 0], [0, 1], [0
 write("P5", poly([0, 0], I2, [[-1, 0], [0, -1], [1, 1]], [-4, -4, 9], 9.437288314716792e-10, 1e-23,
                  "log-scale slice quadrature = dblquad", "x >= 4, y >= 4, x + y <= 9"))
 write("P5b", poly([0, 0], I2, [[-1, 0], [0, -1], [1, 1]], [-10, -10, 21], 5.804246104641045e-47,
-                  1e-60, "slice quadrature (Owen's T decomposition fails in cdf-cases.md)",
+                  1e-60, "slice quadrature (Owen's T decomposition fails in datasets/cdf-cases/README.md)",
                   "x >= 10, y >= 10, x + y <= 21"))
 write("P6", poly([0, 0, 0], I3, [[-1, 0, 0], [0, -1, 0], [0, 0, -1], [1, 1, 1]], [0, 0, 0, 1],
                  0.009135573425445707, 1e-16, "1-D quadrature over z3 of exact 2-D slices", "simplex"))

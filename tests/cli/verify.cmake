@@ -1,4 +1,4 @@
-# `constellation verify`: the quick tier of the verification study (issue 5) as a CTest test,
+# `constellation verify`: the quick tier of the verification study as a CTest test,
 # the mutation list, and that every mutation is caught (the study exits 1 and prints
 # "verdict: FAIL") on a reduced case set (the hidden --cases N: the first N quick cases).
 # Each run starts from an empty output directory, so that no case file of an earlier build is

@@ -1,5 +1,5 @@
-// What every censored sampler returns with each action (DESIGN §3 "Report with every action",
-// issue 4 "Per-action report"), so that callers, the CLI and benchmarks read the same numbers.
+// What every censored sampler returns with each action (docs/design.md §3 "Report with every action",
+// README "Per-action report"), so that callers, the CLI and benchmarks read the same numbers.
 #pragma once
 
 #include <Eigen/Core>
@@ -50,7 +50,7 @@ struct ActionReport {
   std::string path;
   // Probability of the path under the weights used for the final walk (log).
   double log_path_probability = 0.0;
-  // Log-density of the action under the law the sampler used at that moment (DESIGN §3).
+  // Log-density of the action under the law the sampler used at that moment (docs/design.md §3).
   double log_density = std::numeric_limits<double>::quiet_NaN();
   SampleCounters counters;
 };

@@ -1,4 +1,4 @@
-// Sound bounds of the network's outputs over a star (DESIGN §2, §5), pluggable:
+// Sound bounds of the network's outputs over a star (docs/design.md §2, §5), pluggable:
 //   "interval"     interval arithmetic through the remaining layers, on the star's box;
 //   "deeppoly"     DeepPoly (Singh et al., POPL 2019): back-substitution through the remaining
 //                  suffix with the standard ReLU relaxations, concretised on the star's box, and

@@ -1,8 +1,8 @@
-// The censored-sampling front end (issue 4, DESIGN §3): one entry point for the four modes, one
+// The censored-sampling front end (docs/design.md §3): one entry point for the four modes, one
 // query or a batch of independent queries, the API a training loop calls once per environment
 // step for a vector of environments.
 //
-// Modes and the law each draws from (DESIGN §3; target π(x) ∝ N(x) 1[x ∈ I] 1[f(x) ≤ C]):
+// Modes and the law each draws from (docs/design.md §3; target π(x) ∝ N(x) 1[x ∈ I] 1[f(x) ≤ C]):
 //   walk       the seed paper's Algorithm 1 on a lazily built constellation (walk_sampler.hpp):
 //              exactly π once the tree is resolved, otherwise the law it reports per action.
 //   exact      resolve the tree first, then walk: exactly π (node budget → kBudget).

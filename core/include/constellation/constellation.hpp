@@ -1,4 +1,4 @@
-// The constellation (seed paper §3 "Constellations", DESIGN §1–§2): the lazily built tree of
+// The constellation (seed paper §3 "Constellations", docs/design.md §1–§2): the lazily built tree of
 // stars of one query — a cost network conditioned on the state, the policy's Gaussian N(μ, Σ),
 // the root box I and the cost limit C. Children partition their parent's polytope, so the leaves
 // partition I into the activation regions of f; the tree persists across draws for the query.
@@ -8,17 +8,17 @@
 // the aggregated frontier masses below it (weight, proven-safe, proven-unsafe), the estimator's
 // warm start and its least-unsafe cached draw.
 //
-// Weights (DESIGN §2). For a frontier node (no children) the weight is
+// Weights (docs/design.md §2). For a frontier node (no children) the weight is
 //     w(s) = mass(s)   if s is safe or unresolved,   0   if s is dead;
 // for an internal node w(s) = Σ_children w(child). With additive masses this is exactly
-// mass(s) − known_unsafe(s), DESIGN's definition; computing it as a sum of positive frontier
+// mass(s) − known_unsafe(s), docs/design.md's definition; computing it as a sum of positive frontier
 // masses instead of a difference avoids the cancellation that makes mass − known_unsafe
 // meaningless when the safe mass is 1e-6 of the mass and the estimator has relative error 1e-3.
 // Consequences: child probabilities w(c)/w(parent) telescope, so the probability of walking
 // from the root to node t is exactly w(t)/w(root) (log_path_probability()).
 // All masses are kept as logs (N(P) down to 1e-300 and far below stays finite).
 //
-// Deadness is structural (DESIGN §2): a node is dead when it is unsafe (c_lo > C), empty (no
+// Deadness is structural (docs/design.md §2): a node is dead when it is unsafe (c_lo > C), empty (no
 // child on either side, or an empty safe part), or all its children are dead — never because a
 // mass rounds to zero. A dead root proves that no x ∈ I has f(x) ≤ C.
 //

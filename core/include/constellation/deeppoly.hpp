@@ -26,7 +26,7 @@
 //     monotone in its input bounds (λ may switch), the LP-tightened pass is intersected with
 //     the plain box pass, so "deeppoly-lp" is never looser than "deeppoly".
 //
-// Soundness in floating point (DESIGN §2): every concretised bound is widened outward by
+// Soundness in floating point (docs/design.md §2): every concretised bound is widened outward by
 //   relative_margin · magnitude + kBoundMarginAbsolute,
 // where `magnitude` is the value of the same computation with every quantity replaced by its
 // absolute value (for a neuron of layer k: |W_k| m_{k−1} + |b_k|, m_{k−1} the magnitudes of

@@ -1,9 +1,9 @@
-// exact-1d: Gaussian masses of regions in one dimension (DESIGN §4; cdf-cases.md "Estimators",
+// exact-1d: Gaussian masses of regions in one dimension (docs/design.md §4; datasets/cdf-cases/README.md "Estimators",
 // item 1). In white coordinates every row is ±z ∈ [l, u]; the rows merge into one interval
 // [max lower, min upper] whose mass log(Φ(b) − Φ(a)) comes from log_normal_interval (full
 // relative accuracy in both tails, finite log-probability far below the smallest double).
 //
-// Also here: the one-factor reference for equicorrelated boxes (cdf-cases.md B2, B2', B3, B10,
+// Also here: the one-factor reference for equicorrelated boxes (datasets/cdf-cases/README.md B2, B2', B3, B10,
 // B11), an exact 1-D integral used by the tests and the benchmark sweep.
 #pragma once
 

@@ -1,4 +1,4 @@
-// The policy's Gaussian N(μ, Σ) over actions (DESIGN §1), with Σ = L Lᵀ.
+// The policy's Gaussian N(μ, Σ) over actions (docs/design.md §1), with Σ = L Lᵀ.
 //
 // A positive-definite Σ gets its Cholesky factor. A positive-semidefinite Σ (allowed where a
 // method can use it, e.g. Monte Carlo) gets a d × r factor L of rank r < d from a pivoted

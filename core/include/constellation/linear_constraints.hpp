@@ -34,7 +34,7 @@ struct LinearConstraints {
   LinearConstraints whitened(const Gaussian& g) const;
 };
 
-// The common preprocessing of every mass estimator (DESIGN §4, cdf-cases.md "Common
+// The common preprocessing of every mass estimator (docs/design.md §4, datasets/cdf-cases/README.md "Common
 // preprocessing"): the region in white coordinates of g (z ∈ R^rank, z ~ N(0, I)), each row
 // scaled to unit Euclidean norm, so that a limit is the signed distance of its hyperplane from
 // the mean. Rows whose white part vanishes (A_i = 0, or A_i in the null space of a

@@ -1,5 +1,5 @@
 // The linear safety layer of Dalal et al. (2018), "Safe exploration in continuous action
-// spaces" (arXiv:1801.08757): the baseline the seed paper compares against (DESIGN §3.4).
+// spaces" (arXiv:1801.08757): the baseline the seed paper compares against (docs/design.md §3.4).
 //
 // Cost model. Constraint i is modelled as linear in the action, c_i(s) + g_i(s)ᵀa ≤ C_i, with
 // (c, g) given by a network of the state (the query's "linear_network", d + 1 outputs

@@ -1,4 +1,4 @@
-// Linear programming over polytopes, behind one interface (DESIGN §5, "how to decide
+// Linear programming over polytopes, behind one interface (docs/design.md §5, "how to decide
 // emptiness"): GLPK's simplex for any d, exact polygon clipping for d = 2.
 //
 // "glpk": the box as column bounds, every row that cuts the box normalised to unit norm,

@@ -1,5 +1,5 @@
 // Gaussian masses of polytopes, P(l ≤ A x ≤ u) for x ~ N(μ, Σ), behind one interface
-// (DESIGN §4). Names (exactly; `constellation prob --list`):
+// (docs/design.md §4). Names (exactly; `constellation prob --list`):
 //   exact-1d  d = 1, any m: rows merged into one interval, log-space Φ differences.
 //   exact-2d  d = 2, any m: polygon by clipping, signed triangles with Owen's T; log-space
 //             1-D quadrature of the exact conditional for far tails.

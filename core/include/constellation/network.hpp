@@ -1,4 +1,4 @@
-// Dense ReLU networks (DESIGN §1): z_{k+1} = W_k h_k + b_k, ReLU on every hidden layer, the
+// Dense ReLU networks (docs/design.md §1): z_{k+1} = W_k h_k + b_k, ReLU on every hidden layer, the
 // last layer linear. The input is state ⊕ action; conditioning on a state folds W_0[:, state] s
 // into b_0, after which the network is a function of the action alone.
 //

@@ -1,4 +1,4 @@
-// H-polytopes in action space (DESIGN §1): P = {x ∈ box : A x ≤ b}, always inside a bounded
+// H-polytopes in action space (docs/design.md §1): P = {x ∈ box : A x ≤ b}, always inside a bounded
 // root box. The box is kept apart from the rows because (a) every node of a constellation
 // shares its root box, (b) mass estimators want box rows as two-sided limits, (c) interval and
 // DeepPoly bounds concretise on a box.

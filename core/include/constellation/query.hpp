@@ -1,4 +1,4 @@
-// A censored-sampling query (DESIGN §1, issue 4): cost network, state, Gaussian policy over
+// A censored-sampling query (docs/design.md §1): cost network, state, Gaussian policy over
 // actions, root box, cost limit C, and optionally Dalal et al.'s linear cost model.
 //
 // JSON form (QUERY.json):

@@ -1,4 +1,4 @@
-// Which open neuron of a star's current layer to split next (DESIGN §5), pluggable:
+// Which open neuron of a star's current layer to split next (docs/design.md §5), pluggable:
 //   "network-order"       the lowest-index open neuron;
 //   "widest-bound"        the neuron whose pre-activation range over the star's box (interval
 //                         arithmetic, Star::box_ranges) is widest;
@@ -10,7 +10,7 @@
 // (lowest index), so that it is fixed without branching, whatever the strategy; strategies rank
 // only the neurons whose sign is undecided on the box. Strategies are deterministic functions of
 // the star (no randomness), so a tree's structure does not depend on the order of visits. They
-// change the tree's shape and hence the speed, never the law of the walk (DESIGN §3): tested.
+// change the tree's shape and hence the speed, never the law of the walk (docs/design.md §3): tested.
 //
 // Example:
 //   auto s = make_split_strategy("widest-bound");

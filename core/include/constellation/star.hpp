@@ -103,7 +103,7 @@ struct AffineFunction {
 };
 AffineFunction leaf_output(const Network& net, const Star& leaf, int output = 0);
 
-// The final split of a mixed leaf by the hyperplane f(x) = limit (DESIGN §2): safe part
+// The final split of a mixed leaf by the hyperplane f(x) = limit (docs/design.md §2): safe part
 // P ∩ {f ≤ limit}, unsafe part P ∩ {f ≥ limit}. An empty side is std::nullopt.
 //
 // With [fmin, fmax] the range of f over P (lp_calls = 2) and slack = tol.empty_radius·‖∇f‖:

@@ -1,4 +1,4 @@
-// Statistical tests for the verification study (DESIGN §6, issue 5): goodness of fit of counts,
+// Statistical tests for the verification study (docs/design.md §6): goodness of fit of counts,
 // binomial tests, one- and two-sample Kolmogorov–Smirnov, the energy distance with a permutation
 // p-value, and multiple-testing corrections.
 //

@@ -40,7 +40,7 @@
 // (exact up to that first-order term, ~1e-7 in log). Iterations of all stages are counted.
 //
 // ── The extension to m > d (and to rank(B) < m): merged-interval tilting ────────────────────
-// Options considered (reference/cdf-cases.md): (a) merged-interval tilting after Genz's
+// Options considered (datasets/cdf-cases/README.md): (a) merged-interval tilting after Genz's
 // reduction; (b) tilting on d primary rows times an indicator of the others. We use (a):
 //  * Reduction. The GGE Gram–Schmidt runs over all m rows; a row whose residual (its part
 //    orthogonal to the pivots so far) falls below 1e-10 after pivot k joins group k: it
@@ -69,7 +69,7 @@
 //    as the extra rows cut deeper — exactly the constellation's case, where each child adds one
 //    row that cuts its parent. In (a) the rows that cut the most become pivots (GGE), and a
 //    row enters the weight through an exact conditional probability instead of an indicator.
-//  * Measured (tests/tilting_test.cpp, the report of issue 3): orderings P8 (m = 2d − 1) and
+//  * Measured (tests/tilting_test.cpp, reports/REPORT.md): orderings P8 (m = 2d − 1) and
 //    P9 (m = d(d − 1)/2) at d = 5, 10 and the far-tail triangles P5/P5b are reproduced within
 //    their estimated relative errors; coverage of the reported errors is checked over seeds.
 //

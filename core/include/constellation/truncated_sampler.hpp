@@ -1,4 +1,4 @@
-// Draws from N(μ, Σ) truncated to a polytope {l ≤ A x ≤ u} (DESIGN §4, last paragraph).
+// Draws from N(μ, Σ) truncated to a polytope {l ≤ A x ≤ u} (docs/design.md §4, last paragraph).
 // Names: "tilting" (Botev's exact accept-reject with the minimax-tilting proposal),
 // "exact-2d" (d ≤ 2, exact: inverse-CDF of the marginal then of the conditional), "rejection"
 // (draw from N, keep those inside; the baseline), "gibbs" (Gibbs with general linear

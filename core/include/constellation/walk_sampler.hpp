@@ -1,5 +1,5 @@
 // Censored sampling on a constellation (seed paper §3 "Censored Sampling with Constellations"
-// and Algorithm 1; DESIGN §3.1–§3.2): draws actions x from the policy N(μ, Σ) restricted to the
+// and Algorithm 1; docs/design.md §3.1–§3.2): draws actions x from the policy N(μ, Σ) restricted to the
 // root box I and censored to S = {x : f(x) ≤ C}. Target: π(x) ∝ N(x) 1[x ∈ I] 1[f(x) ≤ C].
 //
 // Modes.
@@ -80,7 +80,7 @@ WalkMode walk_mode_from_string(std::string_view name);
 
 // What the walk does at an unexpanded mixed node (walk mode).
 enum class WalkLaw {
-  // The paper's Algorithm 1 as DESIGN §3.1 states it (the default): expand the node and go on
+  // The paper's Algorithm 1 as docs/design.md §3.1 states it (the default): expand the node and go on
   // down (restart only when dead mass is found; a mixed leaf's safe part is sampled without
   // restarting). Biased toward regions whose safe mass is over-estimated until the tree is
   // resolved.
@@ -117,7 +117,7 @@ struct WalkOptions {
   // Draws made per call of the truncated sampler at a terminal node; the spares are cached on
   // the node for later actions (iid, so the law is unchanged).
   int terminal_batch = 8;
-  // Restart from the root after splitting a mixed leaf (DESIGN §3.1 samples the safe part
+  // Restart from the root after splitting a mixed leaf (docs/design.md §3.1 samples the safe part
   // without restarting: false).
   bool restart_after_leaf_split = false;
   // Freeze the tree after this many expansions (−1: never).

@@ -1,4 +1,4 @@
-// Case families of the verification study (issue 5, DESIGN §6): every case is a query — a cost
+// Case families of the verification study (docs/design.md §6): every case is a query — a cost
 // network conditioned on a state, a Gaussian policy, a root box and a cost limit — generated
 // deterministically from the study seed and the case index, so that any shard can rebuild any
 // case without the others.

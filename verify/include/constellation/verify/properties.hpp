@@ -1,4 +1,4 @@
-// The properties of the verification study (DESIGN §6, issue 5), run on one case.
+// The properties of the verification study (docs/design.md §6), run on one case.
 //
 // Every property is a set of statistical tests (a statistic and its p-value under the property;
 // the study's verdict applies Holm's correction over every test of the run) and of hard checks

@@ -1,5 +1,5 @@
 // `constellation bounds NET --lower l1,... --upper u1,... [--method M] [--state s1,...]`:
-// sound bounds of every network output over a box (bounds.hpp, DESIGN §2 and §5). With
+// sound bounds of every network output over a box (bounds.hpp, docs/design.md §2 and §5). With
 // --state the network is first conditioned on the state and the box is over the action. A
 // network with an input domain (.nnet clip bounds) computes f(clip(x)), so the box is first
 // intersected with the domain (the same function's range). `--list` prints the method names.

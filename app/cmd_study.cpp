@@ -1,5 +1,5 @@
 // `constellation study-complexity [options] [--out FILE]`: the runtime-complexity study of the
-// benchmark report (issue 6). For seeded random ReLU networks with d action inputs, depth L
+// benchmark report (reports/REPORT.md). For seeded random ReLU networks with d action inputs, depth L
 // hidden layers and n hidden neurons in all, it measures, as JSON:
 //
 //   unit_costs   the two terms of the seed paper's worst-case bound (§3 "Time Complexity"),

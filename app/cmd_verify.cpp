@@ -1,5 +1,5 @@
 // `constellation verify --tier quick|full [--shard i/N] [--out DIR] [--seed S]
-// [--mutate NAME|list] [--merge DIR ...]`: the statistical verification study (issue 5;
+// [--mutate NAME|list] [--merge DIR ...]`: the statistical verification study (
 // verify/README.md explains how to read a verdict). Exit 0 only when every property holds;
 // 1 when one fails (or, with --mutate, when the mutation is caught).
 #include <omp.h>

@@ -1,5 +1,5 @@
 // `constellation prob CASE.json [--estimator NAME] [--samples N] [--seed S]`: the Gaussian
-// mass P(x ∈ region) for x ~ N(mean, covariance) (DESIGN §4). CASE.json holds "mean",
+// mass P(x ∈ region) for x ~ N(mean, covariance) (docs/design.md §4). CASE.json holds "mean",
 // "covariance", and the region as "A", "b" (A x ≤ b) and/or a box "lower", "upper" (null =
 // ±infinity); other fields (name, reference, source) are ignored. `--list` prints the
 // registered estimators. The default estimator is exact-1d for d = 1, exact-2d for d = 2, genz
