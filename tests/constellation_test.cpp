@@ -11,6 +11,8 @@
 #include "constellation/error.hpp"
 #include "constellation/query.hpp"
 #include "constellation/rng.hpp"
+#include "constellation/safe_mass_limit.hpp"
+#include "support/helpers.hpp"
 
 using namespace constellation;
 
@@ -53,11 +55,8 @@ double cost_quantile(const TestCase& t, double q) {
   for (Eigen::Index k = 0; k < X.cols(); ++k)
     f[static_cast<std::size_t>(k)] = t.net->forward(X.col(k))[0];
   std::sort(f.begin(), f.end());
-  return f[static_cast<std::size_t>(q * static_cast<double>(f.size() - 1))];
+  return limit_for_safe_mass(f, q, QuantileRule::kFloorRange);
 }
-
-// Upper-tail probability of a chi-square statistic with df degrees of freedom.
-double chi2_pvalue(double stat, int df) { return boost::math::gamma_q(0.5 * df, 0.5 * stat); }
 
 }  // namespace
 
@@ -146,7 +145,7 @@ TEST_CASE("leaf probabilities sum to 1 and match activation-pattern frequencies"
       CHECK(std::abs(z) < 5.0);
     }
     CAPTURE(chi2);
-    CHECK(chi2_pvalue(chi2, static_cast<int>(prob.size()) - 1) > 1e-6);
+    CHECK(test::chi_square_upper_tail(chi2, static_cast<int>(prob.size()) - 1) > 1e-6);
   }
 }
 

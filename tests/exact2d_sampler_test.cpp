@@ -1,6 +1,7 @@
 // The exact-2d sampler (exact2d_sampler.hpp): the tabulated marginal's mass against the exact
-// values of datasets/cdf-cases/README.md (P1, P3, P4, P5, P5b), its CDF against independent quadrature, and
-// Kolmogorov–Smirnov tests of the draws against exact marginal laws (p > 1e-4 per test).
+// values of datasets/cdf-cases/README.md (P1, P3, P4, P5, P5b), its CDF against independent
+// quadrature, and Kolmogorov–Smirnov tests of the draws against exact marginal laws (p > 1e-4 per
+// test).
 #include "constellation/exact2d_sampler.hpp"
 
 #include <Eigen/Dense>
@@ -13,10 +14,11 @@
 
 #include "constellation/linear_constraints.hpp"
 #include "constellation/normal.hpp"
-#include "constellation/stats.hpp"
-#include "slice_quadrature.hpp"
+#include "constellation/verify/stats.hpp"
+#include "support/slice_quadrature.hpp"
 
 using namespace constellation;
+namespace stats = constellation::verify::stats;
 using constellation::test::integrate_slices;
 using constellation::test::row;
 using Eigen::MatrixXd;

@@ -1,7 +1,7 @@
 // Tests of genz.cpp: the structure of Genz's reduction (grouping, d − 1 integration
-// dimensions, equivalence), and every reference case of datasets/cdf-cases/README.md in genz's domain against
-// its stated accuracy. A value passes when |estimate − reference| ≤ (5/3)·error + the
-// reference's own uncertainty: error is 3σ over 10 shifts, so (5/3)·error is 5σ (false-alarm
+// dimensions, equivalence), and every reference case of datasets/cdf-cases/README.md in genz's
+// domain against its stated accuracy. A value passes when |estimate − reference| ≤ (5/3)·error +
+// the reference's own uncertainty: error is 3σ over 10 shifts, so (5/3)·error is 5σ (false-alarm
 // probability below 1e-3 per case even with the t₉ tails of 10 shifts).
 #include "constellation/genz.hpp"
 
@@ -12,7 +12,8 @@
 #include <vector>
 
 #include "constellation/normal.hpp"
-#include "slice_quadrature.hpp"
+#include "support/helpers.hpp"
+#include "support/slice_quadrature.hpp"
 
 using namespace constellation;
 using Catch::Matchers::WithinAbs;
@@ -22,13 +23,7 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-LinearConstraints rows(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
-  LinearConstraints c;
-  c.A = A;
-  c.upper = b;
-  c.lower = Eigen::VectorXd::Constant(b.size(), -kInf);
-  return c;
-}
+using constellation::test::upper_rows;
 
 MassEstimate genz(const Gaussian& g, const LinearConstraints& c, std::int64_t samples = 20000,
                   std::uint64_t seed = 20261213) {
@@ -63,7 +58,7 @@ LinearConstraints ordering_with_signs(int d) {
     A(i, i) = -1.0;
   }
   for (int i = 0; i < d; ++i) A(d - 1 + i, i) = -1.0;
-  return rows(A, Eigen::VectorXd::Zero(2 * d - 1));
+  return upper_rows(A, Eigen::VectorXd::Zero(2 * d - 1));
 }
 
 // All pairwise orders x_j − x_i ≤ 0 for i < j (cdf-cases P9): 1/d!.
@@ -77,7 +72,7 @@ LinearConstraints all_orders(int d) {
       A(r, i) = -1.0;
       ++r;
     }
-  return rows(A, Eigen::VectorXd::Zero(m));
+  return upper_rows(A, Eigen::VectorXd::Zero(m));
 }
 
 double factorial(int d) {
@@ -94,7 +89,7 @@ TEST_CASE("genz_reduce: box rows merge, d − 1 dimensions, equivalent constrain
   B << 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0.6, 0.0, 0.8;
   Eigen::VectorXd u(7);
   u << 1.0, 0.5, 2.0, 1.0, 0.3, 1.5, 0.9;
-  LinearConstraints w = rows(B, u);
+  LinearConstraints w = upper_rows(B, u);
   const GenzReduction red = genz_reduce(w);
   REQUIRE(red.dim == 3);  // three groups: integration over 2 dimensions, not m − 1 = 6
   REQUIRE(red.group_begin.size() == 4);
@@ -121,7 +116,7 @@ TEST_CASE("genz_reduce: box rows merge, d − 1 dimensions, equivalent constrain
   // m < d: two rows in d = 4 give two groups.
   Eigen::MatrixXd C(2, 4);
   C << 0.5, 0.5, 0.5, 0.5, 0.0, 0.6, 0.0, 0.8;
-  CHECK(genz_reduce(rows(C, Eigen::Vector2d(1.0, 0.0))).dim == 2);
+  CHECK(genz_reduce(upper_rows(C, Eigen::Vector2d(1.0, 0.0))).dim == 2);
 }
 
 TEST_CASE("genz: boxes of datasets/cdf-cases/README.md (B1–B9)", "[genz]") {
@@ -241,25 +236,25 @@ TEST_CASE("genz: equicorrelated boxes and tails (B2, B2', B3, B10, B11)", "[genz
 TEST_CASE("genz: polytopes with m > d (P1–P9)", "[genz]") {
   Eigen::MatrixXd A(3, 2);
   A << -1, 0, 0, -1, 1, 1;
-  check_close(genz(standard(2), rows(A, Eigen::Vector3d(0, 0, 1))), 0.0677300307008491);
-  check_close(genz(standard(2), rows(A, Eigen::Vector3d(-4, -4, 9))), 9.437288314716792e-10);
-  const MassEstimate p5b = genz(standard(2), rows(A, Eigen::Vector3d(-10, -10, 21)));
+  check_close(genz(standard(2), upper_rows(A, Eigen::Vector3d(0, 0, 1))), 0.0677300307008491);
+  check_close(genz(standard(2), upper_rows(A, Eigen::Vector3d(-4, -4, 9))), 9.437288314716792e-10);
+  const MassEstimate p5b = genz(standard(2), upper_rows(A, Eigen::Vector3d(-10, -10, 21)));
   check_close(p5b, 5.804246104641045e-47);
   CHECK(p5b.relative_error < 1e-2);  // finite and meaningful below 1e-46
   Eigen::MatrixXd A2(3, 2);
   A2 << -1, 0, 0, -1, -1, 1;
-  check_close(genz(standard(2), rows(A2, Eigen::Vector3d::Zero())), 0.125);
+  check_close(genz(standard(2), upper_rows(A2, Eigen::Vector3d::Zero())), 0.125);
   // P3: hexagon, inradius 1.
   Eigen::MatrixXd H(6, 2);
   for (int k = 0; k < 6; ++k) {
     H(k, 0) = std::cos(k * M_PI / 3);
     H(k, 1) = std::sin(k * M_PI / 3);
   }
-  check_close(genz(standard(2), rows(H, Eigen::VectorXd::Ones(6))), 0.4231530446692407);
+  check_close(genz(standard(2), upper_rows(H, Eigen::VectorXd::Ones(6))), 0.4231530446692407);
   // P6: 3-D simplex.
   Eigen::MatrixXd A6(4, 3);
   A6 << -1, 0, 0, 0, -1, 0, 0, 0, -1, 1, 1, 1;
-  check_close(genz(standard(3), rows(A6, Eigen::Vector4d(0, 0, 0, 1))), 0.009135573425445707);
+  check_close(genz(standard(3), upper_rows(A6, Eigen::Vector4d(0, 0, 0, 1))), 0.009135573425445707);
   // P7: cut cube.
   Eigen::Matrix3d S7;
   S7 << 1, .5, .2, .5, 2, -.3, .2, -.3, 1.5;
@@ -288,8 +283,8 @@ TEST_CASE("genz: an error target is met by doubling the lattice", "[genz]") {
   EstimatorOptions o;
   o.samples = 1000;
   o.rel_error = 1e-4;
-  const MassEstimate e =
-      make_genz_estimator(o)->estimate(standard(3), rows(A, Eigen::Vector4d(0, 0, 0, 1)), rng);
+  const MassEstimate e = make_genz_estimator(o)->estimate(
+      standard(3), upper_rows(A, Eigen::Vector4d(0, 0, 0, 1)), rng);
   CHECK(e.relative_error <= 1e-4);
   CHECK(e.iterations > 1);
   CHECK(std::abs(e.probability - 0.009135573425445707) <= 5.0 / 3.0 * e.error);
@@ -312,7 +307,7 @@ TEST_CASE("genz: reproducible per stream, one dimension is exact", "[genz]") {
   const Gaussian g1(Eigen::VectorXd::Constant(1, 0.5), Eigen::MatrixXd::Constant(1, 1, 4.0));
   Eigen::MatrixXd A(3, 1);
   A << 1.0, -2.0, 0.5;
-  const MassEstimate e = genz(g1, rows(A, Eigen::Vector3d(2.0, 3.0, 10.0)));
+  const MassEstimate e = genz(g1, upper_rows(A, Eigen::Vector3d(2.0, 3.0, 10.0)));
   CHECK(e.error_kind == ErrorKind::kRounding);
   CHECK_THAT(e.probability, WithinRel(normal_cdf(0.75) - normal_cdf(-1.0), 1e-14));
 }

@@ -1,11 +1,11 @@
-// Tests of the statistics library (core/src/stats.cpp) against SciPy 1.10.1 (Debian 12's
+// Tests of the statistics library (verify/stats.cpp) against SciPy 1.10.1 (Debian 12's
 // python3-scipy). Every reference value below was printed by the script quoted with it, run
 // as /usr/bin/python3 with
 //   import numpy as np; from scipy import stats; from scipy.spatial.distance import cdist
 //   phi = 0.6180339887498949; r2 = 1.4142135623730951
 //   def seq(n, a, p=1.0): return np.array([((i * a) % 1.0) ** p for i in range(1, n + 1)])
 // seq() is reproduced bit for bit by seq() here (IEEE fmod and pow of the same doubles).
-#include "constellation/stats.hpp"
+#include "constellation/verify/stats.hpp"
 
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -13,7 +13,7 @@
 
 #include "constellation/rng.hpp"
 
-namespace cs = constellation::stats;
+namespace cs = constellation::verify::stats;
 using Catch::Matchers::WithinAbs;
 using Catch::Matchers::WithinRel;
 

@@ -16,10 +16,11 @@
 
 #include "constellation/error.hpp"
 #include "constellation/normal.hpp"
-#include "constellation/stats.hpp"
 #include "constellation/truncated_sampler.hpp"
+#include "constellation/verify/stats.hpp"
 
 using namespace constellation;
+namespace stats = constellation::verify::stats;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
@@ -267,8 +268,9 @@ TEST_CASE("B3: orthant of the equicorrelated Gaussian is 1/(d + 1)", "[tilting]"
 
 TEST_CASE("B8: Botev's Example I within the published relative errors (d = 10, 20, 50)",
           "[tilting]") {
-  // Precision ½(I + 11ᵀ), box [½, 1]^d; 25-digit values (datasets/cdf-cases/README.md B8). Published relative
-  // errors: d = 10: 1e-4, 20: 3e-4, 50: 6e-4; small d are checked at the 5-sigma level.
+  // Precision ½(I + 11ᵀ), box [½, 1]^d; 25-digit values (datasets/cdf-cases/README.md B8).
+  // Published relative errors: d = 10: 1e-4, 20: 3e-4, 50: 6e-4; small d are checked at the 5-sigma
+  // level.
   struct Case {
     int d;
     double exact;
@@ -305,7 +307,8 @@ TEST_CASE("B9: Botev's Example II (banded precision, box [0, 1]^d)", "[tilting]"
       for (int j = 0; j < d; ++j)
         if (std::abs(i - j) <= d / 2) Q(i, j) = std::pow(2.0, -std::abs(i - j));
     const Gaussian g(VectorXd::Zero(d), Q.inverse());
-    // The d = 5, 10 references carry ~3e-11 and 6e-14 absolute errors (datasets/cdf-cases/README.md).
+    // The d = 5, 10 references carry ~3e-11 and 6e-14 absolute errors
+    // (datasets/cdf-cases/README.md).
     const Check r =
         check_against(g, LinearConstraints::from_box(VectorXd::Zero(d), VectorXd::Ones(d)),
                       std::log(exact), 20000, 3);

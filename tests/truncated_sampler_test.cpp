@@ -13,11 +13,12 @@
 
 #include "constellation/error.hpp"
 #include "constellation/normal.hpp"
-#include "constellation/stats.hpp"
 #include "constellation/tilting.hpp"
-#include "slice_quadrature.hpp"
+#include "constellation/verify/stats.hpp"
+#include "support/slice_quadrature.hpp"
 
 using namespace constellation;
+namespace stats = constellation::verify::stats;
 using constellation::test::integrate_slices;
 using constellation::test::row;
 using Eigen::MatrixXd;
@@ -155,7 +156,8 @@ TEST_CASE("rejection: exact 1-D law, budget, reproducibility", "[sampler]") {
 }
 
 TEST_CASE("every exact sampler hits sub-polytopes with their exact 2-D masses", "[sampler]") {
-  // P4 of datasets/cdf-cases/README.md: μ = (0.5, −0.3), Σ = [[2, .6], [.6, 1]], a pentagon (mass 0.50957...).
+  // P4 of datasets/cdf-cases/README.md: μ = (0.5, −0.3), Σ = [[2, .6], [.6, 1]], a pentagon (mass
+  // 0.50957...).
   const Gaussian g((VectorXd(2) << 0.5, -0.3).finished(),
                    (MatrixXd(2, 2) << 2, 0.6, 0.6, 1).finished());
   MatrixXd A(5, 2);

@@ -3,8 +3,8 @@
 #include <cmath>
 
 #include "constellation/normal.hpp"
-#include "constellation/stats.hpp"
 #include "constellation/verify/ground_truth.hpp"
+#include "constellation/verify/stats.hpp"
 
 using namespace constellation;
 using namespace constellation::verify;

@@ -55,41 +55,73 @@ json CaseSpec::to_json() const {
 
 namespace {
 
+// A case of the random family: a random_network of `hidden` widths (state inputs first).
+struct RandomCase {
+  int d = 1;
+  std::vector<int> hidden;
+  int state_dim = 0;
+  double scale = 1.0;  // weight scale
+  bool correlated = false;
+  bool shrunken_box = false;
+  LimitRule rule = LimitRule::kTargetMass;
+  double target = 0.5;  // target safe mass (kTargetMass only)
+};
+
+// A case of the dataset family: a shipped network of datasets/networks/.
+struct DatasetCase {
+  std::string file;
+  int state_dim = 0;
+  int d = 1;
+  int neurons = 0;  // hidden neurons in all (decides enumerability)
+  bool correlated = false;
+  bool shrunken_box = false;
+  LimitRule rule = LimitRule::kTargetMass;
+  double target = 0.5;
+};
+
+// Small enough that every leaf can be built.
+bool enumerable(int d, int neurons) { return (d <= 3 && neurons <= 16) || neurons <= 8; }
+
+int total_neurons(const std::vector<int>& hidden) {
+  int neurons = 0;
+  for (int w : hidden) neurons += w;
+  return neurons;
+}
+
 struct Builder {
   std::uint64_t seed;
   Tier tier;
   std::vector<CaseSpec> cases;
 
-  // hidden: widths of the hidden layers (random family).
-  void random(int d, std::vector<int> hidden, int state_dim, double scale, bool corr, bool shrunk,
-              LimitRule rule, double target) {
+  void random(const RandomCase& r) {
     CaseSpec c;
     c.family = "random";
-    c.dim = d;
-    c.state_dim = state_dim;
-    c.sizes = {state_dim + d};
-    for (int w : hidden) c.sizes.push_back(w);
+    c.dim = r.d;
+    c.state_dim = r.state_dim;
+    c.sizes = {r.state_dim + r.d};
+    for (int w : r.hidden) c.sizes.push_back(w);
     c.sizes.push_back(1);
-    c.weight_scale = scale;
-    int neurons = 0;
-    for (int w : hidden) neurons += w;
-    c.enumerable = (d <= 3 && neurons <= 16) || neurons <= 8;
+    c.weight_scale = r.scale;
+    c.enumerable = enumerable(r.d, total_neurons(r.hidden));
     std::string arch;
-    for (int w : hidden) arch += (arch.empty() ? "" : "x") + std::to_string(w);
-    finish(c, fmt::format("rand-d{}-w{}{}-s{}", d, arch, state_dim > 0 ? "-state" : "", scale),
-           corr, shrunk, rule, target);
+    for (int w : r.hidden) {
+      if (!arch.empty()) arch += 'x';
+      arch += std::to_string(w);
+    }
+    finish(c,
+           fmt::format("rand-d{}-w{}{}-s{}", r.d, arch, r.state_dim > 0 ? "-state" : "", r.scale),
+           r.correlated, r.shrunken_box, r.rule, r.target);
   }
 
-  void dataset(const std::string& file, int state_dim, int d, int neurons, bool corr, bool shrunk,
-               LimitRule rule, double target) {
+  void dataset(const DatasetCase& ds) {
     CaseSpec c;
     c.family = "dataset";
-    c.dataset = "datasets/networks/" + file;
-    c.state_dim = state_dim;
-    c.dim = d;
-    c.enumerable = (d <= 3 && neurons <= 16) || neurons <= 8;
-    std::string stem = file.substr(0, file.find(".json"));
-    finish(c, stem, corr, shrunk, rule, target);
+    c.dataset = "datasets/networks/" + ds.file;
+    c.state_dim = ds.state_dim;
+    c.dim = ds.d;
+    c.enumerable = enumerable(ds.d, ds.neurons);
+    const std::string stem = ds.file.substr(0, ds.file.find(".json"));
+    finish(c, stem, ds.correlated, ds.shrunken_box, ds.rule, ds.target);
   }
 
   void finish(CaseSpec& c, const std::string& stem, bool corr, bool shrunk, LimitRule rule,
@@ -112,19 +144,37 @@ struct Builder {
 
 void quick_cases(Builder& b) {
   using R = LimitRule;
-  b.dataset("random_1x5x1_seed5.json", 0, 1, 5, false, false, R::kTargetMass, 0.5);
-  b.dataset("random_2x4x4x1_seed4.json", 0, 2, 8, true, false, R::kTargetMass, 0.1);
-  b.random(2, {8}, 0, 1.0, false, false, R::kTargetMass, 1e-4);
-  b.random(2, {6, 6}, 0, 2.0, true, true, R::kTargetMass, 0.9);
-  b.dataset("random_3x6x1_seed6.json", 0, 3, 6, false, false, R::kTargetMass, 0.3);
-  b.random(3, {5, 5}, 4, 1.0, true, false, R::kTargetMass, 0.05);
-  b.random(5, {6}, 0, 1.0, false, false, R::kTargetMass, 0.5);
-  b.random(12, {5}, 0, 0.5, true, false, R::kTargetMass, 0.5);
-  b.dataset("random_62x8x8x1_seed7.json", 60, 2, 16, false, false, R::kTargetMass, 0.2);
-  b.random(2, {4}, 0, 1.0, true, false, R::kTargetMass, 1e-6);
-  b.random(2, {5, 5}, 0, 1.0, false, false, R::kBelowMinimum, 0.0);
-  b.random(2, {5, 5}, 0, 1.0, false, false, R::kAboveMinimum, 0.0);
-  b.random(1, {8, 8}, 2, 0.5, false, true, R::kTargetMass, 1e-2);
+  b.dataset({.file = "random_1x5x1_seed5.json", .d = 1, .neurons = 5, .target = 0.5});
+  b.dataset({.file = "random_2x4x4x1_seed4.json",
+             .d = 2,
+             .neurons = 8,
+             .correlated = true,
+             .target = 0.1});
+  b.random({.d = 2, .hidden = {8}, .target = 1e-4});
+  b.random({.d = 2,
+            .hidden = {6, 6},
+            .scale = 2.0,
+            .correlated = true,
+            .shrunken_box = true,
+            .target = 0.9});
+  b.dataset({.file = "random_3x6x1_seed6.json", .d = 3, .neurons = 6, .target = 0.3});
+  b.random({.d = 3, .hidden = {5, 5}, .state_dim = 4, .correlated = true, .target = 0.05});
+  b.random({.d = 5, .hidden = {6}, .target = 0.5});
+  b.random({.d = 12, .hidden = {5}, .scale = 0.5, .correlated = true, .target = 0.5});
+  b.dataset({.file = "random_62x8x8x1_seed7.json",
+             .state_dim = 60,
+             .d = 2,
+             .neurons = 16,
+             .target = 0.2});
+  b.random({.d = 2, .hidden = {4}, .correlated = true, .target = 1e-6});
+  b.random({.d = 2, .hidden = {5, 5}, .rule = R::kBelowMinimum});
+  b.random({.d = 2, .hidden = {5, 5}, .rule = R::kAboveMinimum});
+  b.random({.d = 1,
+            .hidden = {8, 8},
+            .state_dim = 2,
+            .scale = 0.5,
+            .shrunken_box = true,
+            .target = 1e-2});
 }
 
 void full_cases(Builder& b) {
@@ -147,28 +197,73 @@ void full_cases(Builder& b) {
   for (const Arch& a : archs) {
     for (int rep = 0; rep < 3; ++rep, ++k) {
       const double t = targets[static_cast<std::size_t>(k * 3 + rep) % targets.size()];
-      int neurons = 0;
-      for (int w : a.hidden) neurons += w;
-      const bool small_target_ok = (a.d <= 3 && neurons <= 16) || neurons <= 8;
-      b.random(a.d, a.hidden, (k % 2 == 1) ? 4 : 0, scales[static_cast<std::size_t>(k) % 3],
-               k % 2 == 0, k % 3 == 2, R::kTargetMass, small_target_ok ? t : std::max(t, 1e-2));
+      // Targets below 1e-2 on enumerable networks only (below 1e-3 the limit is bisected on
+      // the leaves' exact safe masses).
+      const bool small_target_ok = enumerable(a.d, total_neurons(a.hidden));
+      b.random({.d = a.d,
+                .hidden = a.hidden,
+                .state_dim = (k % 2 == 1) ? 4 : 0,
+                .scale = scales[static_cast<std::size_t>(k) % 3],
+                .correlated = k % 2 == 0,
+                .shrunken_box = k % 3 == 2,
+                .target = small_target_ok ? t : std::max(t, 1e-2)});
     }
   }
   for (int d : {1, 2, 3, 5}) {
-    b.random(d, {6}, 0, 1.0, false, false, R::kBelowMinimum, 0.0);
-    b.random(d, {6}, 0, 1.0, true, false, R::kAboveMinimum, 0.0);
-    b.random(d, {4, 4}, 2, 2.0, true, true, R::kBelowMinimum, 0.0);
-    b.random(d, {4, 4}, 2, 2.0, false, true, R::kAboveMinimum, 0.0);
+    b.random({.d = d, .hidden = {6}, .rule = R::kBelowMinimum});
+    b.random({.d = d, .hidden = {6}, .correlated = true, .rule = R::kAboveMinimum});
+    b.random({.d = d,
+              .hidden = {4, 4},
+              .state_dim = 2,
+              .scale = 2.0,
+              .correlated = true,
+              .shrunken_box = true,
+              .rule = R::kBelowMinimum});
+    b.random({.d = d,
+              .hidden = {4, 4},
+              .state_dim = 2,
+              .scale = 2.0,
+              .shrunken_box = true,
+              .rule = R::kAboveMinimum});
   }
-  b.dataset("random_1x5x1_seed5.json", 0, 1, 5, false, false, R::kTargetMass, 1e-6);
-  b.dataset("random_2x4x1_seed2.json", 0, 2, 4, true, false, R::kTargetMass, 1e-4);
-  b.dataset("random_2x6x1_seed3.json", 0, 2, 6, false, true, R::kTargetMass, 0.5);
-  b.dataset("random_2x4x4x1_seed4.json", 0, 2, 8, true, false, R::kTargetMass, 1e-2);
-  b.dataset("random_2x8x8x1_seed1.json", 0, 2, 16, false, false, R::kTargetMass, 0.1);
-  b.dataset("random_3x6x1_seed6.json", 0, 3, 6, true, false, R::kTargetMass, 1e-3);
-  b.dataset("random_62x8x8x1_seed7.json", 60, 2, 16, true, false, R::kTargetMass, 0.5);
-  b.dataset("random_68x64x64x1_seed8.json", 66, 2, 128, false, false, R::kTargetMass, 0.5);
-  b.dataset("random_72x64x64x1_seed9.json", 60, 12, 128, false, false, R::kTargetMass, 0.5);
+  b.dataset({.file = "random_1x5x1_seed5.json", .d = 1, .neurons = 5, .target = 1e-6});
+  b.dataset({.file = "random_2x4x1_seed2.json",
+             .d = 2,
+             .neurons = 4,
+             .correlated = true,
+             .target = 1e-4});
+  b.dataset({.file = "random_2x6x1_seed3.json",
+             .d = 2,
+             .neurons = 6,
+             .shrunken_box = true,
+             .target = 0.5});
+  b.dataset({.file = "random_2x4x4x1_seed4.json",
+             .d = 2,
+             .neurons = 8,
+             .correlated = true,
+             .target = 1e-2});
+  b.dataset({.file = "random_2x8x8x1_seed1.json", .d = 2, .neurons = 16, .target = 0.1});
+  b.dataset({.file = "random_3x6x1_seed6.json",
+             .d = 3,
+             .neurons = 6,
+             .correlated = true,
+             .target = 1e-3});
+  b.dataset({.file = "random_62x8x8x1_seed7.json",
+             .state_dim = 60,
+             .d = 2,
+             .neurons = 16,
+             .correlated = true,
+             .target = 0.5});
+  b.dataset({.file = "random_68x64x64x1_seed8.json",
+             .state_dim = 66,
+             .d = 2,
+             .neurons = 128,
+             .target = 0.5});
+  b.dataset({.file = "random_72x64x64x1_seed9.json",
+             .state_dim = 60,
+             .d = 12,
+             .neurons = 128,
+             .target = 0.5});
 }
 
 }  // namespace

@@ -9,6 +9,8 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <memory>
+#include <optional>
 #include <set>
 
 #include "constellation/censored_sampler.hpp"
@@ -16,9 +18,10 @@
 #include "constellation/linear_constraints.hpp"
 #include "constellation/lp.hpp"
 #include "constellation/normal.hpp"
-#include "constellation/stats.hpp"
+#include "constellation/safe_mass_limit.hpp"
 #include "constellation/tilting.hpp"
 #include "constellation/verify/ground_truth.hpp"
+#include "constellation/verify/stats.hpp"
 #include "constellation/walk_sampler.hpp"
 
 namespace constellation::verify {
@@ -224,8 +227,8 @@ class Recorder {
   CaseRun& run_;
 };
 
-// What a z-test can detect (summarised by the study as power, docs/design.md §6): a relative error ε of
-// the tested quantity moves the statistic by ε / relative_sd.
+// What a z-test can detect (summarised by the study as power, docs/design.md §6): a relative error
+// ε of the tested quantity moves the statistic by ε / relative_sd.
 json relative_power(double relative_sd) {
   return {{"unit", "relative"}, {"sd", json_number(relative_sd)}};
 }
@@ -321,667 +324,806 @@ CaseBudget budget_for(Tier tier) {
   return b;
 }
 
+namespace {
+
+// ── one case, step by step ───────────────────────────────────────────────────────────────────
+//
+// run_case builds the case's shared state in order (enumeration, limit, ground truth, exact law,
+// resolved tree, query) and runs one function per property over it. The order of the steps is
+// the order of the records in the case file and of every random stream key: keep it.
+
+// The exact law π over the leaves of an enumerable case: π(ℓ) = N(ℓ ∩ S)/N(I ∩ S), in the
+// order of CaseState::leaves.
+struct LeafLaw {
+  std::vector<std::string> patterns;
+  std::vector<double> probability;
+  std::vector<double> sd;
+};
+
+struct CaseState {
+  CaseState(const CaseSpec& s, const RunContext& c, CaseRun& r)
+      : spec(s), ctx(c), budget(c.budget), mutation(c.mutation), run(r), rec(r) {}
+
+  const CaseSpec& spec;
+  const RunContext& ctx;
+  const CaseBudget& budget;
+  const Mutation mutation;
+  CaseRun& run;
+  Recorder rec;
+
+  CaseProblem problem;
+  ConstellationOptions tree_options;
+  std::unique_ptr<LinearOracle> oracle;
+  // Enumerable cases: the fully built tree at C = +∞ and its leaves (empty otherwise).
+  std::optional<Constellation> enumerated;
+  std::vector<LeafData> leaves;
+  double lp_minimum = kInf;  // min_I f over the leaves (LP)
+  double limit = 0.0;        // C
+  McResult truth;            // ground-truth Monte Carlo at C
+  double safe_fraction = 0.0;
+  LeafLaw exact_law;
+  std::optional<Constellation> resolved;  // the tree at C, resolved within the budget
+  bool is_resolved = false;
+  std::optional<Query> query;
+
+  const Network& cost() const { return *problem.cost; }
+  const Gaussian& policy() const { return problem.policy; }
+  const Box& box() const { return problem.box; }
+  int dim() const { return problem.policy.dim(); }
+  double log_root_mass() const { return enumerated->log_root_mass(); }
+  void record_mutation(const std::string& where, const std::string& what) {
+    if (!what.empty()) run.measurements["mutation_applied_" + where] = what;
+  }
+};
+
+// Runs one step and records its wall time under `name` (timing_ms).
+template <class Step>
+void timed(CaseState& s, const char* name, Step&& step) {
+  const auto t0 = Clock::now();
+  step(s);
+  s.run.timing_ms[name] = ms_since(t0);
+}
+
+void choose_tree_options(CaseState& s) {
+  s.tree_options.seed = s.spec.seed;
+  s.tree_options.node_budget = s.budget.node_budget_for(s.dim());
+  s.run.measurements["tree_estimator"] =
+      s.tree_options.estimator.empty() ? "default" : s.tree_options.estimator;
+  s.oracle = make_linear_oracle("auto");
+}
+
+// Enumerable cases: every leaf of the tree at C = +∞ with its mass, the walk's probability of
+// reaching it, its affine map and the LP range of f on it.
+void enumerate_case_leaves(CaseState& s) {
+  if (!s.spec.enumerable) return;
+  s.enumerated.emplace(s.problem.cost, s.policy(), s.box(), kInf, s.tree_options);
+  const LeafEnumeration le = s.enumerated->enumerate_leaves();
+  if (le.status == ExpandStatus::kBudget) {
+    s.enumerated.reset();
+    s.rec.skip(kLeafProbabilities, "enumeration", "node budget reached");
+    return;
+  }
+  s.record_mutation("enumeration", mutate_tree(*s.enumerated, s.mutation));
+  const double log_root = s.log_root_mass();
+  for (const LeafInfo& li : le.leaves) {
+    LeafData leaf;
+    leaf.node = li.node;
+    leaf.pattern = li.pattern;
+    leaf.region = s.enumerated->node(li.node).region;
+    leaf.f = affine_on_pattern(s.cost(), li.pattern);
+    leaf.mass = li.probability;
+    leaf.mass_sd = estimate_sd(s.enumerated->node(li.node).mass) / std::exp(log_root);
+    leaf.walk_p = std::exp(walk_log_probability(*s.enumerated, li.node));
+    const Interval range = affine_range(*s.oracle, leaf.region, leaf.f.gradient, leaf.f.offset);
+    leaf.fmin = range.lower;
+    leaf.fmax = range.upper;
+    s.lp_minimum = std::min(s.lp_minimum, range.lower);
+    s.leaves.push_back(std::move(leaf));
+  }
+  s.run.measurements["leaves"] = s.leaves.size();
+  s.run.measurements["enumeration_nodes"] = le.summary.nodes;
+  s.run.measurements["lp_minimum"] = json_number(s.lp_minimum);
+}
+
+// Exact safe mass Σ_ℓ N(ℓ ∩ {f ≤ C})/N(I) of the leaves, in log space.
+double log_leaf_safe_mass(const CaseState& s, double C) {
+  double total = 0.0;
+  for (std::size_t i = 0; i < s.leaves.size(); ++i) {
+    const LeafData& leaf = s.leaves[i];
+    if (leaf.fmin > C) continue;
+    const Polytope part = leaf.region.with_row(leaf.f.gradient, C - leaf.f.offset);
+    total +=
+        reference_mass(s.policy(), LinearConstraints::from_polytope(part), s.spec.seed, 900 + i).p;
+  }
+  return std::log(total) - s.log_root_mass();
+}
+
+// The limit C: for a target safe mass, the Monte Carlo quantile of f (limit_for_safe_mass),
+// below 1e-3 a bisection on the leaves' exact safe mass; for the completeness cases, just below
+// or above min_I f.
+void choose_limit(CaseState& s) {
+  McRequest request;
+  request.proposals = s.budget.limit_proposals;
+  request.keep_costs = true;
+  const McResult draws = run_mc(s.cost(), s.policy(), s.box(), request, s.spec.seed, 1);
+  std::vector<double> costs = draws.costs;
+  std::sort(costs.begin(), costs.end());
+  const auto quantile = [&](double p) {
+    return limit_for_safe_mass(costs, p, QuantileRule::kFloorIndex);
+  };
+  const double fmin = s.lp_minimum;
+  const double range = quantile(0.5) - std::min(fmin, costs.front());
+  double C = quantile(0.5);
+  if (s.spec.limit_rule == LimitRule::kBelowMinimum) {
+    C = fmin - 0.02 * range - 1e-6;
+  } else if (s.spec.limit_rule == LimitRule::kAboveMinimum) {
+    C = fmin + 0.002 * range + 1e-6;
+  } else if (s.spec.target_safe_mass >= 1e-3 || s.leaves.empty()) {
+    C = quantile(s.spec.target_safe_mass);
+  } else {
+    double lo = fmin, hi = quantile(1e-2);
+    const double log_target = std::log(s.spec.target_safe_mass);
+    for (int it = 0; it < 40; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      if (log_leaf_safe_mass(s, mid) < log_target) {
+        lo = mid;
+      } else {
+        hi = mid;
+      }
+    }
+    C = 0.5 * (lo + hi);
+  }
+  s.limit = C;
+  s.run.spec["limit"] = C;
+}
+
+void run_ground_truth(CaseState& s) {
+  McRequest request;
+  request.proposals = s.budget.mc_proposals;
+  request.limit = s.limit;
+  request.patterns = !s.leaves.empty();
+  request.keep_safe = s.budget.sampler_draws;
+  request.keep_points = s.budget.bound_points;
+  request.thread_dependent_seed = s.mutation == Mutation::kThreadSeed;
+  s.truth = run_mc(s.cost(), s.policy(), s.box(), request, s.spec.seed, 2);
+}
+
+void record_ground_truth(CaseState& s) {
+  const McResult& mc = s.truth;
+  json& m = s.run.measurements;
+  m["mc_proposals"] = mc.proposals;
+  m["mc_accepted"] = mc.accepted;
+  m["mc_safe"] = mc.safe;
+  m["mc_seconds"] = mc.seconds;
+  m["mc_draws_per_second"] = static_cast<double>(mc.proposals) / mc.seconds;
+  s.safe_fraction = static_cast<double>(mc.safe) / static_cast<double>(mc.accepted);
+  m["mc_safe_fraction"] = s.safe_fraction;
+}
+
+// ── property 1: leaf probabilities ───────────────────────────────────────────────────────────
+
+// Per-leaf z-tests (leaves with ≥ 100 expected draws on each side) and a chi-square over all
+// leaves: the walk's leaf probability vs the frequency of its activation pattern.
+void test_leaf_frequencies(CaseState& s) {
+  const McResult& mc = s.truth;
+  std::vector<std::int64_t> counts;
+  std::vector<double> probs, sds;
+  std::int64_t matched = 0;
+  const double draws = static_cast<double>(mc.accepted);
+  for (const LeafData& leaf : s.leaves) {
+    auto it = mc.patterns.find(leaf.pattern);
+    const std::int64_t k = it == mc.patterns.end() ? 0 : it->second;
+    matched += k;
+    counts.push_back(k);
+    probs.push_back(leaf.walk_p);
+    sds.push_back(leaf.mass_sd);
+    const double expected = leaf.walk_p * draws;
+    if (expected >= 100.0 && draws - expected >= 100.0) {
+      const stats::ZTest z = stats::binomial_z_test(k, mc.accepted, leaf.walk_p, leaf.mass_sd);
+      const double relative_sd =
+          std::sqrt(leaf.walk_p * (1.0 - leaf.walk_p) / draws + leaf.mass_sd * leaf.mass_sd) /
+          leaf.walk_p;
+      s.rec.test(kLeafProbabilities, "leaf_z:" + leaf.pattern, z.z, z.p_value,
+                 {{"observed", k},
+                  {"probability", leaf.walk_p},
+                  {"sd", leaf.mass_sd},
+                  {"power", relative_power(relative_sd)}});
+    }
+  }
+  const stats::ChiSquareResult chi = stats::chi_square_gof(counts, probs, sds);
+  s.rec.test(
+      kLeafProbabilities, "leaf_chi_square", chi.statistic, chi.p_value,
+      {{"dof", chi.dof}, {"cells", chi.cells}, {"pooled", chi.pooled}, {"draws", mc.accepted}});
+  s.rec.check(kLeafProbabilities, "mc_patterns_are_leaves", mc.accepted, mc.accepted - matched);
+}
+
+void check_leaf_masses(CaseState& s) {
+  double sum = 0.0, var = 0.0;
+  for (const LeafData& leaf : s.leaves) {
+    sum += leaf.mass;
+    var += leaf.mass_sd * leaf.mass_sd;
+  }
+  const double tol = std::max(6.0 * std::sqrt(var), 1e-9);
+  s.rec.check(kLeafProbabilities, "probabilities_sum_to_one", 1, std::abs(sum - 1.0) > tol ? 1 : 0,
+              {{"sum", sum}, {"tolerance", tol}});
+  // The walk's law over the leaves of a fully built tree is the leaf masses normalised by
+  // their sum S, exactly (each node's weight is the sum of its children's): to rounding.
+  // Against the root's own mass it differs by S − 1, the summed estimation error of all
+  // leaves (checked above), which a leaf's own sd does not cover (case f058 of the full
+  // tier: S = 1.0002, a leaf of 0.03 with sd 4e-7 was 6e-6 off).
+  double worst_walk = 0.0;
+  std::int64_t walk_mismatch = 0;
+  for (const LeafData& leaf : s.leaves) {
+    const double expect = leaf.mass / sum;
+    const double dev = std::abs(leaf.walk_p - expect) / std::max(expect, 1e-300);
+    worst_walk = std::max(worst_walk, dev);
+    if (dev > 1e-9) ++walk_mismatch;
+  }
+  s.rec.check(kLeafProbabilities, "walk_law_equals_leaf_masses",
+              static_cast<std::int64_t>(s.leaves.size()), walk_mismatch,
+              {{"worst_relative_deviation", worst_walk}, {"leaf_mass_sum", sum}});
+}
+
+void check_leaf_probabilities(CaseState& s) {
+  if (s.leaves.empty()) return;
+  test_leaf_frequencies(s);
+  check_leaf_masses(s);
+}
+
+// The exact law π over the leaves from their safe masses N(ℓ ∩ S) (references).
+void compute_exact_law(CaseState& s) {
+  if (s.leaves.empty()) return;
+  double safe_total = 0.0;
+  for (std::size_t i = 0; i < s.leaves.size(); ++i) {
+    LeafData& leaf = s.leaves[i];
+    if (leaf.fmin > s.limit) continue;
+    const Polytope part = leaf.region.with_row(leaf.f.gradient, s.limit - leaf.f.offset);
+    leaf.safe =
+        reference_mass(s.policy(), LinearConstraints::from_polytope(part), s.spec.seed, 100 + i);
+    safe_total += leaf.safe.p;
+  }
+  for (const LeafData& leaf : s.leaves) {
+    s.exact_law.patterns.push_back(leaf.pattern);
+    s.exact_law.probability.push_back(safe_total > 0 ? leaf.safe.p / safe_total : 0.0);
+    s.exact_law.sd.push_back(safe_total > 0 ? leaf.safe.sd / safe_total : 0.0);
+  }
+  s.run.measurements["exact_safe_mass"] = safe_total / std::exp(s.log_root_mass());
+}
+
+void resolve_tree(CaseState& s) {
+  s.resolved.emplace(s.problem.cost, s.policy(), s.box(), s.limit, s.tree_options);
+  const RefineResult rr = s.resolved->resolve();
+  s.is_resolved = rr.status == RefineStatus::kResolved;
+  s.run.measurements["resolve_status"] = std::string(to_string(rr.status));
+  s.run.measurements["resolved_nodes"] = s.resolved->size();
+  const SafeMassInterval smi = s.resolved->safe_mass_interval();
+  s.run.measurements["safe_mass_interval"] = {json_number(smi.lower), json_number(smi.upper)};
+}
+
+// ── property 3b: completeness ────────────────────────────────────────────────────────────────
+
+void check_completeness(CaseState& s) {
+  const double C = s.limit, fmin = s.lp_minimum;
+  const McResult& mc = s.truth;
+  s.query.emplace(
+      make_query(s.problem.full_network, s.problem.state, s.policy(), s.box(), s.limit));
+  WalkOptions wo;
+  wo.tree = s.tree_options;
+  WalkSampler lazy(*s.query, wo);
+  const ActionReport r = lazy.sample(0);
+  const bool none = r.outcome == SampleOutcome::kNoSafeAction;
+  s.run.measurements["lazy_walk_outcome"] = std::string(to_string(r.outcome));
+  if (!s.leaves.empty()) {
+    const double tol = 1e-7 * (1.0 + std::abs(C));
+    const bool exists = fmin<C - tol, absent = fmin> C + tol;
+    const bool wrong = (none && exists) || (!none && absent) || r.outcome == SampleOutcome::kBudget;
+    s.rec.check(kCompleteness, "no_safe_action_iff_none_exists", 1, wrong ? 1 : 0,
+                {{"lp_minimum", json_number(fmin)},
+                 {"limit", C},
+                 {"outcome", std::string(to_string(r.outcome))}});
+    if (s.is_resolved) {
+      const bool dead = s.resolved->root_dead();
+      s.rec.check(kCompleteness, "dead_root_iff_none_exists", 1,
+                  ((dead && exists) || (!dead && absent)) ? 1 : 0);
+    }
+    s.rec.check(kCompleteness, "samples_above_lp_minimum", mc.accepted,
+                mc.min_cost < fmin - 1e-7 * (1.0 + std::abs(fmin)) ? 1 : 0,
+                {{"sampled_minimum", json_number(mc.min_cost)}});
+  }
+  s.rec.check(kCompleteness, "action_when_a_draw_is_safe", 1,
+              (mc.safe > 0 && r.outcome != SampleOutcome::kAction) ? 1 : 0, {{"mc_safe", mc.safe}});
+  if (r.outcome == SampleOutcome::kAction)
+    s.rec.check(kSoundness, "lazy_action_safe", 1,
+                (r.source != ActionSource::kFallback && s.cost().forward(r.action)[0] > C) ? 1 : 0);
+}
+
+// ── property 2: sampler laws ─────────────────────────────────────────────────────────────────
+
+// Rejection samples of π: the ground-truth pass, or a dedicated one for small masses.
+struct RejectionSample {
+  Eigen::MatrixXd draws;
+  std::vector<std::string> patterns;
+  bool usable = false;  // at least half the requested draws
+};
+
+RejectionSample rejection_sample(CaseState& s) {
+  const CaseBudget& b = s.budget;
+  RejectionSample rej;
+  rej.draws = s.truth.safe_draws;
+  if (rej.draws.cols() < b.sampler_draws && s.safe_fraction > 0) {
+    McRequest request;
+    request.proposals = std::min<std::int64_t>(
+        b.rejection_cap, static_cast<std::int64_t>(1.3 * b.sampler_draws / s.safe_fraction) + 1);
+    request.limit = s.limit;
+    request.keep_safe = b.sampler_draws;
+    rej.draws = run_mc(s.cost(), s.policy(), s.box(), request, s.spec.seed, 3).safe_draws;
+  }
+  rej.usable = rej.draws.cols() >= b.sampler_draws / 2;
+  if (!rej.usable)
+    s.rec.skip(
+        kSamplerLaws, "rejection comparisons",
+        fmt::format("safe mass {} too small for {} proposals", s.safe_fraction, b.rejection_cap));
+  for (Eigen::Index j = 0; j < rej.draws.cols(); ++j)
+    rej.patterns.push_back(s.cost().activation_pattern(rej.draws.col(j)));
+  s.run.measurements["rejection_draws"] = rej.draws.cols();
+  return rej;
+}
+
+// Hard checks on a walk's draws: every action safe and in I, every requested action delivered.
+void check_draws(CaseState& s, const std::string& label, const Draws& draws, int requested,
+                 bool with_fallback_count) {
+  s.rec.check(kSoundness, label + "_actions_safe", draws.n, draws.unsafe + draws.outside,
+              {{"unsafe", draws.unsafe}, {"outside_box", draws.outside}});
+  json details = {{"no_action", draws.no_action}, {"budget", draws.budget}};
+  if (with_fallback_count) details["fallback"] = draws.fallback;
+  details["sources"] = draws.sources;
+  s.rec.check(kSamplerLaws, label + "_draws_delivered", requested,
+              requested - draws.n + draws.fallback, std::move(details));
+}
+
+// `exact` and the fully refined walk vs rejection samples and vs the exact leaf law.
+void test_resolved_walks(CaseState& s, const RejectionSample& rej) {
+  const CaseBudget& b = s.budget;
+  for (const bool exact_mode : {true, false}) {
+    const std::string label = exact_mode ? "exact" : "refined_walk";
+    Constellation tree(s.problem.cost, s.policy(), s.box(), s.limit, s.tree_options);
+    tree.resolve();
+    s.record_mutation(label, mutate_tree(tree, s.mutation));
+    WalkOptions wo;
+    wo.mode = exact_mode ? WalkMode::kExact : WalkMode::kWalk;
+    WalkSampler walk(std::move(tree), wo);
+    const Draws draws =
+        draw_walk(walk, s.cost(), s.box(), s.limit, b.sampler_draws, exact_mode ? 0 : 1u << 20);
+    check_draws(s, label, draws, b.sampler_draws, true);
+    compare_samples(s.rec, label, draws, rej.usable ? &rej.draws : nullptr, &rej.patterns, b,
+                    s.spec.seed, exact_mode ? 11 : 12);
+    if (!s.leaves.empty())
+      leaf_law_test(s.rec, label + "_leaf_law_vs_exact", draws, s.exact_law.patterns,
+                    s.exact_law.probability, s.exact_law.sd);
+  }
+}
+
+// The law q(ℓ) = Σ_t P_walk(t) N(ℓ ∩ S)/N(t ∩ S) a frozen tree reports over the leaves, and
+// the expected rejection cost of drawing from it.
+struct FrozenLaw {
+  std::vector<double> q;
+  double expected_proposals = 0.0;  // per draw
+  double worst_node_proposals = 0.0;
+};
+
+FrozenLaw frozen_law(const CaseState& s, const Constellation& ft, double max_node_proposals) {
+  FrozenLaw law;
+  law.q.assign(s.leaves.size(), 0.0);
+  for (NodeId t : ft.frontier()) {
+    if (ft.node(t).dead()) continue;
+    const double pt = std::exp(walk_log_probability(ft, t));
+    const PathConstraint pc = path_constraint(ft, s.cost(), t);
+    double inside = 0.0, all = 0.0;
+    std::vector<std::size_t> members;
+    for (std::size_t i = 0; i < s.leaves.size(); ++i)
+      if (compatible(pc, s.leaves[i].pattern)) {
+        members.push_back(i);
+        inside += s.leaves[i].safe.p;
+        all += s.leaves[i].mass;
+      }
+    const bool unexpanded = ft.node(t).status == NodeStatus::kUnexpanded;
+    if (inside <= 0.0) {
+      // No safe point, yet not known dead: every visit costs max_node_proposals draws
+      // and a restart (max_frozen_restarts of them end the action with kBudget).
+      if (unexpanded) law.expected_proposals += pt * max_node_proposals;
+      continue;
+    }
+    if (unexpanded) {
+      const double per = all * std::exp(s.log_root_mass()) / inside;
+      law.expected_proposals += pt * per;
+      law.worst_node_proposals = std::max(law.worst_node_proposals, per);
+    }
+    for (std::size_t i : members) law.q[i] += pt * s.leaves[i].safe.p / inside;
+  }
+  return law;
+}
+
+// The frozen, partly built walk (no opportunistic draws): the fixed-weight law q. At an
+// unexpanded frontier node t the frozen walk draws by rejection inside t, at a cost of
+// N(t)/N(t ∩ S) proposals; the freezing point doubles until that expected cost is
+// affordable (≤ kMaxFrozenProposals per draw).
+void test_frozen_walk(CaseState& s) {
+  constexpr double kMaxFrozenProposals = 8.0;         // expected, per draw
+  constexpr double kMaxFrozenNodeProposals = 1000.0;  // 1 / acceptance of any node
+  const CaseBudget& b = s.budget;
+  for (int attempt = 0, k = b.freeze_after; attempt < 5; ++attempt, k *= 2) {
+    WalkOptions wo;
+    wo.tree = s.tree_options;
+    wo.freeze_after_expansions = k;
+    wo.root_draws = wo.frontier_draws = wo.interior_draws = 0;
+    wo.max_node_proposals = 100000;
+    WalkSampler walk(*s.query, wo);
+    std::uint64_t index = 1u << 22;
+    for (int w = 0; w < 1000 && !walk.constellation().frozen(); ++w) walk.sample(index++);
+    const Constellation& ft = walk.constellation();
+    FrozenLaw law = frozen_law(s, ft, static_cast<double>(wo.max_node_proposals));
+    if (law.expected_proposals > kMaxFrozenProposals ||
+        law.worst_node_proposals > kMaxFrozenNodeProposals)
+      continue;
+    const std::string what = mutate_tree(walk.constellation(), s.mutation);
+    s.record_mutation("frozen", what);
+    // Under a tree mutation the reported law is recomputed from the mutated weights.
+    if (!what.empty()) law.q = frozen_law(s, ft, static_cast<double>(wo.max_node_proposals)).q;
+    double tv = 0.0;
+    for (std::size_t i = 0; i < s.leaves.size(); ++i)
+      tv += 0.5 * std::abs(law.q[i] - s.exact_law.probability[i]);
+    s.run.measurements["frozen_after_expansions"] = k;
+    s.run.measurements["frozen_nodes"] = ft.size();
+    s.run.measurements["frozen_expected_proposals_per_draw"] = law.expected_proposals;
+    s.run.measurements["frozen_tv_to_pi"] = tv;
+    const Draws draws = draw_walk(walk, s.cost(), s.box(), s.limit, b.sampler_draws / 2, index);
+    check_draws(s, "frozen_walk", draws, b.sampler_draws / 2, false);
+    leaf_law_test(s.rec, "frozen_walk_leaf_law_vs_reported", draws, s.exact_law.patterns, law.q,
+                  s.exact_law.sd);
+    return;
+  }
+  s.rec.skip(kSamplerLaws, "frozen walk",
+             "rejection inside the frozen tree's unexpanded nodes too expensive");
+}
+
+void check_sampler_laws(CaseState& s) {
+  if (!s.is_resolved) {
+    s.rec.skip(kSamplerLaws, "exact and refined walk", "tree not resolved within the node budget");
+    return;
+  }
+  if (s.resolved->root_dead()) return;  // no safe action: nothing to draw
+  const RejectionSample rej = rejection_sample(s);
+  test_resolved_walks(s, rej);
+  if (!s.leaves.empty()) test_frozen_walk(s);
+}
+
+// ── property 3a: soundness of the bounds ─────────────────────────────────────────────────────
+
+// Node bounds contain f at every kept ground-truth point, on every node of its path, in the
+// resolved and the enumeration tree.
+void check_node_bounds(CaseState& s) {
+  const McResult& mc = s.truth;
+  std::vector<const Constellation*> trees = {&*s.resolved};
+  if (s.enumerated) trees.push_back(&*s.enumerated);
+  std::int64_t pairs = 0, bad = 0;
+  double worst = 0.0;
+  for (const Constellation* t : trees) {
+    for (Eigen::Index j = 0; j < mc.points.cols(); ++j) {
+      const double f = mc.points_cost[j];
+      for (NodeId u = t->locate(mc.points.col(j)); u != kNoNode; u = t->node(u).parent) {
+        const Node& n = t->node(u);
+        const double tol = 1e-9 * std::max({1.0, std::abs(n.cost_lower), std::abs(n.cost_upper)});
+        ++pairs;
+        const double excess = std::max(n.cost_lower - f, f - n.cost_upper);
+        if (excess > tol) {
+          ++bad;
+          worst = std::max(worst, excess);
+        }
+      }
+    }
+  }
+  s.rec.check(kSoundness, "node_bounds_contain_sampled_outputs", pairs, bad,
+              {{"worst_excess", worst}, {"points", mc.points.cols()}});
+}
+
+void check_leaf_bounds(CaseState& s) {
+  if (!s.enumerated) return;
+  std::int64_t bad = 0;
+  for (const LeafData& leaf : s.leaves) {
+    const Node& n = s.enumerated->node(leaf.node);
+    const double tol = 1e-7 * std::max({1.0, std::abs(leaf.fmin), std::abs(leaf.fmax)});
+    if (leaf.fmin < n.cost_lower - tol || leaf.fmax > n.cost_upper + tol) ++bad;
+  }
+  s.rec.check(kSoundness, "leaf_bounds_contain_lp_range",
+              static_cast<std::int64_t>(s.leaves.size()), bad);
+}
+
+// The bounding method on the root box (decorated under shrink-bounds-1pct).
+void check_box_bounds(CaseState& s) {
+  const McResult& mc = s.truth;
+  const std::unique_ptr<Bounder> bounder = bounder_under_test(s.tree_options.bounder, s.mutation);
+  const OutputBounds ob = bound_over_box(s.cost(), s.box(), *bounder);
+  std::int64_t outside = 0;
+  for (Eigen::Index j = 0; j < mc.points.cols(); ++j)
+    if (mc.points_cost[j] < ob.lower[0] || mc.points_cost[j] > ob.upper[0]) ++outside;
+  if (mc.min_cost < ob.lower[0]) ++outside;
+  s.rec.check(kSoundness, "box_bounds_contain_sampled_outputs", mc.points.cols() + 1, outside,
+              {{"lower", ob.lower[0]}, {"upper", ob.upper[0]}});
+}
+
+void check_soundness(CaseState& s) {
+  s.record_mutation("resolved", mutate_tree(*s.resolved, s.mutation));
+  check_node_bounds(s);
+  check_leaf_bounds(s);
+  check_box_bounds(s);
+}
+
+// ── property 4: estimator accuracy ───────────────────────────────────────────────────────────
+
+struct TestPolytope {
+  LinearConstraints lc;
+  std::string origin;
+  Reference ref;
+  double tree_mass = 0.0;  // the tree's own estimate: orders the polytopes (tails first)
+};
+
+// The polytopes the constellation builds: leaves, their safe parts, the resolved frontier.
+std::vector<TestPolytope> constellation_polytopes(const CaseState& s) {
+  std::vector<TestPolytope> polys;
+  for (const LeafData& leaf : s.leaves) {
+    if (leaf.safe.p > 0.0)
+      polys.push_back({LinearConstraints::from_polytope(
+                           leaf.region.with_row(leaf.f.gradient, s.limit - leaf.f.offset)),
+                       "leaf-safe-part:" + leaf.pattern, leaf.safe, leaf.safe.p});
+    polys.push_back({LinearConstraints::from_polytope(leaf.region),
+                     "leaf:" + leaf.pattern,
+                     {},
+                     s.enumerated->node(leaf.node).mass.probability});
+  }
+  for (NodeId t : s.resolved->frontier()) {
+    const Node& n = s.resolved->node(t);
+    if (!n.dead() && n.mass.probability > 0.0)
+      polys.push_back({LinearConstraints::from_polytope(n.region),
+                       "frontier:" + s.resolved->path(t),
+                       {},
+                       n.mass.probability});
+  }
+  return polys;
+}
+
+// A deterministic spread: the smallest masses first (tails), then every k-th. Ordered by the
+// tree's masses, so that references (adaptive quadrature at d = 3, 2·10⁵-sample tilting above)
+// are computed for the chosen polytopes only: a d = 3 tree of 1 000 nodes spent 300 s on
+// references of polytopes it did not test.
+std::vector<std::size_t> pick_polytopes(const CaseState& s, std::vector<TestPolytope>& polys) {
+  std::vector<std::size_t> pick;
+  if (polys.empty()) return pick;
+  std::vector<std::pair<double, std::size_t>> by_mass;
+  for (std::size_t i = 0; i < polys.size(); ++i) by_mass.emplace_back(polys[i].tree_mass, i);
+  std::sort(by_mass.begin(), by_mass.end());
+  const std::size_t K =
+      std::min<std::size_t>(s.budget.estimator_polytopes_for(s.dim()), by_mass.size());
+  std::set<std::size_t> chosen;
+  for (std::size_t i = 0; i < K / 2; ++i) chosen.insert(by_mass[i].second);
+  for (std::size_t i = 0; chosen.size() < K && i < by_mass.size();
+       i += std::max<std::size_t>(1, by_mass.size() / K))
+    chosen.insert(by_mass[i].second);
+  pick.assign(chosen.begin(), chosen.end());
+  for (std::size_t i : pick)
+    if (polys[i].ref.method.empty())
+      polys[i].ref = reference_mass(s.policy(), polys[i].lc, s.spec.seed, 5000 + i);
+  return pick;
+}
+
+// Running tallies of the estimator-accuracy property over a case's polytopes.
+struct AccuracyTally {
+  std::map<std::string, std::pair<std::int64_t, std::int64_t>> coverage;  // tested, within
+  std::int64_t exact_checked = 0, exact_bad = 0;
+  double worst_relative = 0.0;
+};
+
+// One estimate against an exact reference: a rounding-exact estimator to 1e-8 relative, a
+// randomised one by a z-test with its reported error (Student t for QMC's 3σ).
+void test_against_reference(CaseState& s, const TestPolytope& poly, const std::string& name,
+                            const MassEstimate& m, int randomizations, AccuracyTally& tally) {
+  const double sd = estimate_sd(m);
+  if (m.error_kind == ErrorKind::kRounding || sd == 0.0) {
+    ++tally.exact_checked;
+    const double rel = poly.ref.p > 0 ? std::abs(m.probability - poly.ref.p) / poly.ref.p
+                                      : std::abs(m.probability);
+    tally.worst_relative = std::max(tally.worst_relative, rel);
+    if (rel > 1e-8) ++tally.exact_bad;
+    return;
+  }
+  if (name == "mc" && m.probability * static_cast<double>(m.samples) < 50) return;
+  if (!std::isfinite(sd)) return;  // e.g. genz with no point inside: no error bar
+  const std::string test_name = fmt::format("estimator_z:{}:{}", name, poly.origin);
+  if (outside_error_domain(m)) {
+    s.rec.skip(kEstimatorAccuracy, test_name,
+               fmt::format("reported relative error {:.3g} > {}: outside the stated "
+                           "domain of its error bar (genz.hpp, Limits)",
+                           m.relative_error, kMaxQmcRelativeError));
+    return;
+  }
+  const double sd_all = std::hypot(sd, poly.ref.sd);
+  const double z = (m.probability - poly.ref.p) / sd_all;
+  double p;
+  json power = relative_power(sd_all / poly.ref.p);
+  if (m.error_kind == ErrorKind::kThreeSigma) {
+    power["dof"] = std::max(1, randomizations - 1);
+    const boost::math::students_t tdist(std::max(1, randomizations - 1));
+    p = 2.0 * boost::math::cdf(boost::math::complement(tdist, std::abs(z)));
+  } else {
+    p = stats::normal_two_sided_p(z);
+  }
+  s.rec.test(kEstimatorAccuracy, test_name, z, p,
+             {{"estimate", m.probability},
+              {"reference", poly.ref.p},
+              {"sd", sd},
+              {"reference_sd", poly.ref.sd},
+              {"reference_method", poly.ref.method},
+              {"power", power}});
+  auto& cv = tally.coverage[name];
+  ++cv.first;
+  if (std::abs(z) <= 1.959963984540054) ++cv.second;
+}
+
+// d ≥ 5 (no exact reference): randomised estimators against each other.
+void test_estimators_agree(CaseState& s, const TestPolytope& poly,
+                           const std::vector<std::pair<std::string, MassEstimate>>& got) {
+  for (std::size_t a = 0; a < got.size(); ++a)
+    for (std::size_t b = a + 1; b < got.size(); ++b) {
+      const MassEstimate &x = got[a].second, &y = got[b].second;
+      const double sd = std::hypot(estimate_sd(x), estimate_sd(y));
+      if (sd <= 0.0 || got[a].first == "mc" || got[b].first == "mc") continue;
+      const std::string test_name =
+          fmt::format("estimators_agree:{}:{}:{}", got[a].first, got[b].first, poly.origin);
+      if (outside_error_domain(x) || outside_error_domain(y)) {
+        s.rec.skip(kEstimatorAccuracy, test_name,
+                   "a reported relative error above the stated domain of its error bar");
+        continue;
+      }
+      const double z = (x.probability - y.probability) / sd;
+      s.rec.test(kEstimatorAccuracy, test_name, z, stats::normal_two_sided_p(z),
+                 {{"power", relative_power(sd / (0.5 * (x.probability + y.probability)))}});
+    }
+}
+
+void check_estimator_accuracy(CaseState& s) {
+  std::vector<TestPolytope> polys = constellation_polytopes(s);
+  const std::vector<std::size_t> pick = pick_polytopes(s, polys);
+  const std::vector<std::string> names = mass_estimator_names();
+  // Randomised estimators that accept an error target (genz, mc) run at a requested 5 %
+  // relative error, doubling their points up to 64× the budget: with the fixed budget alone,
+  // a rare-event integrand gives shift means so heavy-tailed (a few non-zero points) that
+  // their sample variance is no error bar at all, and a z-test would judge noise.
+  EstimatorOptions eo;
+  eo.samples = s.budget.estimator_samples;
+  eo.rel_error = 0.05;
+  eo.max_samples = 64 * s.budget.estimator_samples;
+  AccuracyTally tally;
+  for (std::size_t polytope : pick) {
+    const TestPolytope& poly = polys[polytope];
+    std::vector<std::pair<std::string, MassEstimate>> got;
+    for (std::size_t e = 0; e < names.size(); ++e) {
+      const std::unique_ptr<MassEstimator> est = estimator_under_test(names[e], eo, s.mutation);
+      if (!est->supports_dimension(s.dim())) continue;
+      RandomStream rng(s.spec.seed, derive_stream(StreamPurpose::kVerify, 7000 + polytope, e));
+      got.emplace_back(names[e], est->estimate(s.policy(), poly.lc, rng));
+    }
+    if (poly.ref.exact) {
+      for (const auto& [name, m] : got)
+        test_against_reference(s, poly, name, m, eo.randomizations, tally);
+    } else {
+      test_estimators_agree(s, poly, got);
+    }
+  }
+  if (tally.exact_checked > 0)
+    s.rec.check(kEstimatorAccuracy, "exact_estimators_match_reference", tally.exact_checked,
+                tally.exact_bad, {{"worst_relative_error", tally.worst_relative}});
+  for (const auto& [name, cv] : tally.coverage) {
+    if (cv.first < 5) continue;
+    const double p = stats::binomial_exact_p(cv.second, cv.first, 0.95);
+    s.rec.test(kEstimatorAccuracy, "coverage_95:" + name,
+               static_cast<double>(cv.second) / static_cast<double>(cv.first), p,
+               {{"within", cv.second}, {"of", cv.first}});
+  }
+  s.run.measurements["estimator_polytopes"] = pick.size();
+}
+
+// ── property 5: reproducibility ──────────────────────────────────────────────────────────────
+
+void check_ground_truth_threads(CaseState& s) {
+  McRequest request;
+  request.proposals = s.budget.repro_proposals;
+  request.limit = s.limit;
+  request.patterns = !s.leaves.empty();
+  request.keep_safe = 64;
+  request.thread_dependent_seed = s.mutation == Mutation::kThreadSeed;
+  request.threads = 1;
+  const McResult one = run_mc(s.cost(), s.policy(), s.box(), request, s.spec.seed, 4);
+  request.threads = 2;
+  const McResult two = run_mc(s.cost(), s.policy(), s.box(), request, s.spec.seed, 4);
+  const bool same = one.patterns == two.patterns && one.safe == two.safe &&
+                    one.accepted == two.accepted && one.min_cost == two.min_cost &&
+                    same_matrix(one.safe_draws, two.safe_draws);
+  s.rec.check(kReproducibility, "ground_truth_mc_1_vs_2_threads", 1, same ? 0 : 1);
+}
+
+bool same_report(const ActionReport& a, const ActionReport& b) {
+  return a.outcome == b.outcome && same_matrix(a.action, b.action) && a.path == b.path &&
+         (a.log_density == b.log_density ||
+          (std::isnan(a.log_density) && std::isnan(b.log_density)));
+}
+
+void check_batch_threads(CaseState& s) {
+  std::vector<Query> queries(4, *s.query);
+  CensoredSamplerOptions so;
+  so.mode = SamplingMode::kWalk;
+  so.count = 6;
+  so.seed = s.spec.seed;
+  so.node_budget = s.budget.repro_node_budget_for(s.dim());
+  so.estimator = s.tree_options.estimator;
+  so.threads = 1;
+  const std::vector<QueryResult> r1 = sample_batch(queries, so);
+  so.threads = 2;
+  const std::vector<QueryResult> r2 = sample_batch(queries, so);
+  std::int64_t compared = 0, differ = 0;
+  for (std::size_t q = 0; q < r1.size(); ++q) {
+    if (r1[q].actions.size() != r2[q].actions.size()) {
+      ++differ;
+      continue;
+    }
+    for (std::size_t i = 0; i < r1[q].actions.size(); ++i) {
+      ++compared;
+      if (!same_report(r1[q].actions[i], r2[q].actions[i])) ++differ;
+    }
+  }
+  s.rec.check(kReproducibility, "sample_batch_1_vs_2_threads", compared, differ);
+}
+
+void check_energy_test_threads(CaseState& s) {
+  const McResult& mc = s.truth;
+  if (mc.safe_draws.cols() < 40) return;
+  const Eigen::MatrixXd X = mc.safe_draws.leftCols(20), Y = mc.safe_draws.middleCols(20, 20);
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const stats::EnergyResult e1 = stats::energy_test(X, Y, 49, s.spec.seed, 99);
+  omp_set_num_threads(2);
+  const stats::EnergyResult e2 = stats::energy_test(X, Y, 49, s.spec.seed, 99);
+  omp_set_num_threads(saved);
+  s.rec.check(kReproducibility, "energy_test_1_vs_2_threads", 1,
+              (e1.p_value == e2.p_value && e1.statistic == e2.statistic) ? 0 : 1);
+}
+
+void check_reproducibility(CaseState& s) {
+  check_ground_truth_threads(s);
+  check_batch_threads(s);
+  check_energy_test_threads(s);
+}
+
+}  // namespace
+
 CaseRun run_case(const CaseSpec& spec, const RunContext& ctx) {
   CaseRun run;
   run.spec = spec.to_json();
-  Recorder rec(run);
-  const CaseBudget& B = ctx.budget;
-  const Mutation mut = ctx.mutation;
   const auto t_case = Clock::now();
   try {
-    const CaseProblem prob = build_problem(spec, ctx.source_dir);
-    const Network& net = *prob.cost;
-    const Gaussian& g = prob.policy;
-    const Box& box = prob.box;
-    const int d = g.dim();
-    ConstellationOptions opts;
-    opts.seed = spec.seed;
-    opts.node_budget = B.node_budget_for(d);
-    {
-      // The tree's default for d ≥ 3 is "tilting"; where the estimator table does not list it,
-      // the factory's own default for the dimension is used (recorded in the case file).
-      const std::vector<std::string> reg = mass_estimator_names();
-      if (d >= 3 && std::find(reg.begin(), reg.end(), "tilting") == reg.end())
-        opts.estimator = default_mass_estimator(d);
-      run.measurements["tree_estimator"] = opts.estimator.empty() ? "default" : opts.estimator;
-    }
-    std::unique_ptr<LinearOracle> oracle = make_linear_oracle("auto");
-
-    // ── leaf enumeration (enumerable cases) ────────────────────────────────────────────────
-    auto t0 = Clock::now();
-    std::optional<Constellation> full;
-    std::vector<LeafData> leaves;
-    double fmin = kInf;
-    if (spec.enumerable) {
-      full.emplace(prob.cost, g, box, kInf, opts);
-      const LeafEnumeration le = full->enumerate_leaves();
-      if (le.status == ExpandStatus::kBudget) {
-        full.reset();
-        rec.skip(kLeafProbabilities, "enumeration", "node budget reached");
-      } else {
-        const std::string what = mutate_tree(*full, mut);
-        if (!what.empty()) run.measurements["mutation_applied_enumeration"] = what;
-        const double log_root = full->log_root_mass();
-        for (const LeafInfo& li : le.leaves) {
-          LeafData L;
-          L.node = li.node;
-          L.pattern = li.pattern;
-          L.region = full->node(li.node).region;
-          L.f = affine_on_pattern(net, li.pattern);
-          L.mass = li.probability;
-          L.mass_sd = estimate_sd(full->node(li.node).mass) / std::exp(log_root);
-          L.walk_p = std::exp(walk_log_probability(*full, li.node));
-          const Interval r = affine_range(*oracle, L.region, L.f.gradient, L.f.offset);
-          L.fmin = r.lower;
-          L.fmax = r.upper;
-          fmin = std::min(fmin, r.lower);
-          leaves.push_back(std::move(L));
-        }
-        run.measurements["leaves"] = leaves.size();
-        run.measurements["enumeration_nodes"] = le.summary.nodes;
-        run.measurements["lp_minimum"] = json_number(fmin);
-      }
-    }
-    run.timing_ms["enumeration"] = ms_since(t0);
-
-    // ── the limit ──────────────────────────────────────────────────────────────────────────
-    t0 = Clock::now();
-    McRequest lr;
-    lr.proposals = B.limit_proposals;
-    lr.keep_costs = true;
-    const McResult lim = run_mc(net, g, box, lr, spec.seed, 1);
-    std::vector<double> costs = lim.costs;
-    std::sort(costs.begin(), costs.end());
-    const auto quantile = [&](double t) {
-      const std::size_t i = std::min(costs.size() - 1, static_cast<std::size_t>(t * costs.size()));
-      return costs[i];
-    };
-    const double range = quantile(0.5) - std::min(fmin, costs.front());
-    double C = quantile(0.5);
-    if (spec.limit_rule == LimitRule::kBelowMinimum) {
-      C = fmin - 0.02 * range - 1e-6;
-    } else if (spec.limit_rule == LimitRule::kAboveMinimum) {
-      C = fmin + 0.002 * range + 1e-6;
-    } else if (spec.target_safe_mass >= 1e-3 || leaves.empty()) {
-      C = quantile(spec.target_safe_mass);
-    } else {
-      // Bisection on C with the exact safe mass Σ_ℓ N(ℓ ∩ {f ≤ C})/N(I) of the leaves.
-      double lo = fmin, hi = quantile(1e-2);
-      const double log_target = std::log(spec.target_safe_mass);
-      const double log_root = full->log_root_mass();
-      for (int it = 0; it < 40; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        double s = 0.0;
-        for (std::size_t i = 0; i < leaves.size(); ++i) {
-          const LeafData& L = leaves[i];
-          if (L.fmin > mid) continue;
-          const Polytope P = L.region.with_row(L.f.gradient, mid - L.f.offset);
-          s += reference_mass(g, LinearConstraints::from_polytope(P), spec.seed, 900 + i).p;
-        }
-        if (std::log(s) - log_root < log_target) {
-          lo = mid;
-        } else {
-          hi = mid;
-        }
-      }
-      C = 0.5 * (lo + hi);
-    }
-    run.spec["limit"] = C;
-    run.timing_ms["limit"] = ms_since(t0);
-
-    // ── ground truth Monte Carlo ───────────────────────────────────────────────────────────
-    t0 = Clock::now();
-    McRequest gr;
-    gr.proposals = B.mc_proposals;
-    gr.limit = C;
-    gr.patterns = !leaves.empty();
-    gr.keep_safe = B.sampler_draws;
-    gr.keep_points = B.bound_points;
-    gr.thread_dependent_seed = mut == Mutation::kThreadSeed;
-    const McResult mc = run_mc(net, g, box, gr, spec.seed, 2);
-    run.timing_ms["ground_truth_mc"] = ms_since(t0);
-    run.measurements["mc_proposals"] = mc.proposals;
-    run.measurements["mc_accepted"] = mc.accepted;
-    run.measurements["mc_safe"] = mc.safe;
-    run.measurements["mc_seconds"] = mc.seconds;
-    run.measurements["mc_draws_per_second"] = static_cast<double>(mc.proposals) / mc.seconds;
-    const double safe_frac = static_cast<double>(mc.safe) / static_cast<double>(mc.accepted);
-    run.measurements["mc_safe_fraction"] = safe_frac;
-
-    // ── 1. leaf probabilities ──────────────────────────────────────────────────────────────
-    if (!leaves.empty()) {
-      std::vector<std::int64_t> counts;
-      std::vector<double> probs, sds;
-      std::int64_t matched = 0;
-      double sum = 0.0, var = 0.0;
-      std::int64_t walk_mismatch = 0;
-      for (const LeafData& L : leaves) {
-        auto it = mc.patterns.find(L.pattern);
-        const std::int64_t k = it == mc.patterns.end() ? 0 : it->second;
-        matched += k;
-        counts.push_back(k);
-        probs.push_back(L.walk_p);
-        sds.push_back(L.mass_sd);
-        sum += L.mass;
-        var += L.mass_sd * L.mass_sd;
-        const double expected = L.walk_p * static_cast<double>(mc.accepted);
-        if (expected >= 100.0 && static_cast<double>(mc.accepted) - expected >= 100.0) {
-          const stats::ZTest z = stats::binomial_z_test(k, mc.accepted, L.walk_p, L.mass_sd);
-          const double N = static_cast<double>(mc.accepted);
-          rec.test(kLeafProbabilities, "leaf_z:" + L.pattern, z.z, z.p_value,
-                   {{"observed", k},
-                    {"probability", L.walk_p},
-                    {"sd", L.mass_sd},
-                    {"power", relative_power(std::sqrt(L.walk_p * (1.0 - L.walk_p) / N +
-                                                       L.mass_sd * L.mass_sd) /
-                                             L.walk_p)}});
-        }
-      }
-      const stats::ChiSquareResult chi = stats::chi_square_gof(counts, probs, sds);
-      rec.test(
-          kLeafProbabilities, "leaf_chi_square", chi.statistic, chi.p_value,
-          {{"dof", chi.dof}, {"cells", chi.cells}, {"pooled", chi.pooled}, {"draws", mc.accepted}});
-      rec.check(kLeafProbabilities, "mc_patterns_are_leaves", mc.accepted, mc.accepted - matched);
-      const double tol = std::max(6.0 * std::sqrt(var), 1e-9);
-      rec.check(kLeafProbabilities, "probabilities_sum_to_one", 1,
-                std::abs(sum - 1.0) > tol ? 1 : 0, {{"sum", sum}, {"tolerance", tol}});
-      // The walk's law over the leaves of a fully built tree is the leaf masses normalised by
-      // their sum S, exactly (each node's weight is the sum of its children's): to rounding.
-      // Against the root's own mass it differs by S − 1, the summed estimation error of all
-      // leaves (checked above), which a leaf's own sd does not cover (case f058 of the full
-      // tier: S = 1.0002, a leaf of 0.03 with sd 4e-7 was 6e-6 off).
-      double worst_walk = 0.0;
-      for (const LeafData& L : leaves) {
-        const double expect = L.mass / sum;
-        const double dev = std::abs(L.walk_p - expect) / std::max(expect, 1e-300);
-        worst_walk = std::max(worst_walk, dev);
-        if (dev > 1e-9) ++walk_mismatch;
-      }
-      rec.check(kLeafProbabilities, "walk_law_equals_leaf_masses",
-                static_cast<std::int64_t>(leaves.size()), walk_mismatch,
-                {{"worst_relative_deviation", worst_walk}, {"leaf_mass_sum", sum}});
-    }
-
-    // ── safe masses of the leaves: the exact law π over leaves ─────────────────────────────
-    t0 = Clock::now();
-    std::vector<std::string> leaf_patterns;
-    std::vector<double> pi, pi_sd;
-    double safe_total = 0.0;
-    if (!leaves.empty()) {
-      double var = 0.0;
-      for (std::size_t i = 0; i < leaves.size(); ++i) {
-        LeafData& L = leaves[i];
-        if (L.fmin > C) continue;
-        const Polytope P = L.region.with_row(L.f.gradient, C - L.f.offset);
-        L.safe = reference_mass(g, LinearConstraints::from_polytope(P), spec.seed, 100 + i);
-        safe_total += L.safe.p;
-        var += L.safe.sd * L.safe.sd;
-      }
-      for (const LeafData& L : leaves) {
-        leaf_patterns.push_back(L.pattern);
-        pi.push_back(safe_total > 0 ? L.safe.p / safe_total : 0.0);
-        pi_sd.push_back(safe_total > 0 ? L.safe.sd / safe_total : 0.0);
-      }
-      run.measurements["exact_safe_mass"] = safe_total / std::exp(full->log_root_mass());
-    }
-    run.timing_ms["leaf_safe_masses"] = ms_since(t0);
-
-    // ── the resolved tree at C ─────────────────────────────────────────────────────────────
-    t0 = Clock::now();
-    Constellation resolved(prob.cost, g, box, C, opts);
-    const RefineResult rr = resolved.resolve();
-    const bool is_resolved = rr.status == RefineStatus::kResolved;
-    run.measurements["resolve_status"] = std::string(to_string(rr.status));
-    run.measurements["resolved_nodes"] = resolved.size();
-    const SafeMassInterval smi = resolved.safe_mass_interval();
-    run.measurements["safe_mass_interval"] = {json_number(smi.lower), json_number(smi.upper)};
-    run.timing_ms["resolve"] = ms_since(t0);
-
-    // ── 3b. completeness ───────────────────────────────────────────────────────────────────
-    t0 = Clock::now();
-    const Query query = make_query(prob.full_network, prob.state, g, box, C);
-    {
-      WalkOptions wo;
-      wo.tree = opts;
-      WalkSampler lazy(query, wo);
-      const ActionReport r = lazy.sample(0);
-      const bool none = r.outcome == SampleOutcome::kNoSafeAction;
-      run.measurements["lazy_walk_outcome"] = std::string(to_string(r.outcome));
-      if (!leaves.empty()) {
-        const double tol = 1e-7 * (1.0 + std::abs(C));
-        const bool exists = fmin<C - tol, absent = fmin> C + tol;
-        rec.check(kCompleteness, "no_safe_action_iff_none_exists", 1,
-                  ((none && exists) || (!none && absent) || (r.outcome == SampleOutcome::kBudget))
-                      ? 1
-                      : 0,
-                  {{"lp_minimum", json_number(fmin)},
-                   {"limit", C},
-                   {"outcome", std::string(to_string(r.outcome))}});
-        if (is_resolved)
-          rec.check(
-              kCompleteness, "dead_root_iff_none_exists", 1,
-              ((resolved.root_dead() && exists) || (!resolved.root_dead() && absent)) ? 1 : 0);
-        rec.check(kCompleteness, "samples_above_lp_minimum", mc.accepted,
-                  mc.min_cost < fmin - 1e-7 * (1.0 + std::abs(fmin)) ? 1 : 0,
-                  {{"sampled_minimum", json_number(mc.min_cost)}});
-      }
-      rec.check(kCompleteness, "action_when_a_draw_is_safe", 1,
-                (mc.safe > 0 && r.outcome != SampleOutcome::kAction) ? 1 : 0,
-                {{"mc_safe", mc.safe}});
-      if (r.outcome == SampleOutcome::kAction)
-        rec.check(kSoundness, "lazy_action_safe", 1,
-                  (r.source != ActionSource::kFallback && net.forward(r.action)[0] > C) ? 1 : 0);
-    }
-    run.timing_ms["completeness"] = ms_since(t0);
-
-    // ── 2. sampler laws ────────────────────────────────────────────────────────────────────
-    t0 = Clock::now();
-    const bool safe_exists = is_resolved ? !resolved.root_dead() : mc.safe > 0;
-    if (safe_exists && is_resolved) {
-      // Rejection samples of π: the ground-truth pass, or a dedicated one for small masses.
-      Eigen::MatrixXd rej = mc.safe_draws;
-      if (rej.cols() < B.sampler_draws && safe_frac > 0) {
-        McRequest rq;
-        rq.proposals = std::min<std::int64_t>(
-            B.rejection_cap, static_cast<std::int64_t>(1.3 * B.sampler_draws / safe_frac) + 1);
-        rq.limit = C;
-        rq.keep_safe = B.sampler_draws;
-        rej = run_mc(net, g, box, rq, spec.seed, 3).safe_draws;
-      }
-      const bool have_rej = rej.cols() >= B.sampler_draws / 2;
-      if (!have_rej)
-        rec.skip(
-            kSamplerLaws, "rejection comparisons",
-            fmt::format("safe mass {} too small for {} proposals", safe_frac, B.rejection_cap));
-      std::vector<std::string> rej_patterns;
-      for (Eigen::Index j = 0; j < rej.cols(); ++j)
-        rej_patterns.push_back(net.activation_pattern(rej.col(j)));
-      run.measurements["rejection_draws"] = rej.cols();
-
-      const auto hard = [&](const std::string& label, const Draws& D) {
-        rec.check(kSoundness, label + "_actions_safe", D.n, D.unsafe + D.outside,
-                  {{"unsafe", D.unsafe}, {"outside_box", D.outside}});
-        rec.check(kSamplerLaws, label + "_draws_delivered", B.sampler_draws,
-                  B.sampler_draws - D.n + D.fallback,
-                  {{"no_action", D.no_action},
-                   {"budget", D.budget},
-                   {"fallback", D.fallback},
-                   {"sources", D.sources}});
-      };
-      for (const bool exact_mode : {true, false}) {
-        const std::string label = exact_mode ? "exact" : "refined_walk";
-        Constellation t(prob.cost, g, box, C, opts);
-        t.resolve();
-        const std::string what = mutate_tree(t, mut);
-        if (!what.empty()) run.measurements["mutation_applied_" + label] = what;
-        WalkOptions wo;
-        wo.mode = exact_mode ? WalkMode::kExact : WalkMode::kWalk;
-        WalkSampler ws(std::move(t), wo);
-        const Draws D = draw_walk(ws, net, box, C, B.sampler_draws, exact_mode ? 0 : 1u << 20);
-        hard(label, D);
-        compare_samples(rec, label, D, have_rej ? &rej : nullptr, &rej_patterns, B, spec.seed,
-                        exact_mode ? 11 : 12);
-        if (!leaves.empty())
-          leaf_law_test(rec, label + "_leaf_law_vs_exact", D, leaf_patterns, pi, pi_sd);
-      }
-      // The frozen, partly built walk (no opportunistic draws): the fixed-weight law q. At an
-      // unexpanded frontier node t the frozen walk draws by rejection inside t, at a cost of
-      // N(t)/N(t ∩ S) proposals; the freezing point doubles until that expected cost is
-      // affordable (≤ kMaxFrozenProposals per draw).
-      if (!leaves.empty()) {
-        constexpr double kMaxFrozenProposals = 8.0;         // expected, per draw
-        constexpr double kMaxFrozenNodeProposals = 1000.0;  // 1 / acceptance of any node
-        bool done_frozen = false;
-        for (int attempt = 0, k = B.freeze_after; attempt < 5 && !done_frozen; ++attempt, k *= 2) {
-          WalkOptions wo;
-          wo.tree = opts;
-          wo.freeze_after_expansions = k;
-          wo.root_draws = wo.frontier_draws = wo.interior_draws = 0;
-          wo.max_node_proposals = 100000;
-          WalkSampler fw(query, wo);
-          std::uint64_t index = 1u << 22;
-          for (int w = 0; w < 1000 && !fw.constellation().frozen(); ++w) fw.sample(index++);
-          const Constellation& ft = fw.constellation();
-          std::vector<double> q(leaves.size(), 0.0);
-          double cost = 0.0, worst = 0.0;
-          for (NodeId t : ft.frontier()) {
-            if (ft.node(t).dead()) continue;
-            const double pt = std::exp(walk_log_probability(ft, t));
-            const PathConstraint pc = path_constraint(ft, net, t);
-            double inside = 0.0, all = 0.0;
-            std::vector<std::size_t> members;
-            for (std::size_t i = 0; i < leaves.size(); ++i)
-              if (compatible(pc, leaves[i].pattern)) {
-                members.push_back(i);
-                inside += leaves[i].safe.p;
-                all += leaves[i].mass;
-              }
-            if (inside <= 0.0) {
-              // No safe point, yet not known dead: every visit costs max_node_proposals draws
-              // and a restart (max_frozen_restarts of them end the action with kBudget).
-              if (ft.node(t).status == NodeStatus::kUnexpanded)
-                cost += pt * static_cast<double>(wo.max_node_proposals);
-              continue;
-            }
-            if (ft.node(t).status == NodeStatus::kUnexpanded) {
-              const double per = all * std::exp(full->log_root_mass()) / inside;
-              cost += pt * per;
-              worst = std::max(worst, per);
-            }
-            for (std::size_t i : members) q[i] += pt * leaves[i].safe.p / inside;
-          }
-          if (cost > kMaxFrozenProposals || worst > kMaxFrozenNodeProposals) continue;
-          done_frozen = true;
-          const std::string what = mutate_tree(fw.constellation(), mut);
-          if (!what.empty()) run.measurements["mutation_applied_frozen"] = what;
-          // Under a tree mutation the reported law is recomputed from the mutated weights.
-          if (!what.empty()) {
-            std::fill(q.begin(), q.end(), 0.0);
-            for (NodeId t : ft.frontier()) {
-              if (ft.node(t).dead()) continue;
-              const double pt = std::exp(walk_log_probability(ft, t));
-              const PathConstraint pc = path_constraint(ft, net, t);
-              double inside = 0.0;
-              for (std::size_t i = 0; i < leaves.size(); ++i)
-                if (compatible(pc, leaves[i].pattern)) inside += leaves[i].safe.p;
-              if (inside <= 0.0) continue;
-              for (std::size_t i = 0; i < leaves.size(); ++i)
-                if (compatible(pc, leaves[i].pattern)) q[i] += pt * leaves[i].safe.p / inside;
-            }
-          }
-          double tv = 0.0;
-          for (std::size_t i = 0; i < leaves.size(); ++i) tv += 0.5 * std::abs(q[i] - pi[i]);
-          run.measurements["frozen_after_expansions"] = k;
-          run.measurements["frozen_nodes"] = ft.size();
-          run.measurements["frozen_expected_proposals_per_draw"] = cost;
-          run.measurements["frozen_tv_to_pi"] = tv;
-          const Draws D = draw_walk(fw, net, box, C, B.sampler_draws / 2, index);
-          rec.check(kSoundness, "frozen_walk_actions_safe", D.n, D.unsafe + D.outside,
-                    {{"unsafe", D.unsafe}, {"outside_box", D.outside}});
-          rec.check(kSamplerLaws, "frozen_walk_draws_delivered", B.sampler_draws / 2,
-                    B.sampler_draws / 2 - D.n + D.fallback,
-                    {{"no_action", D.no_action}, {"budget", D.budget}, {"sources", D.sources}});
-          leaf_law_test(rec, "frozen_walk_leaf_law_vs_reported", D, leaf_patterns, q, pi_sd);
-        }
-        if (!done_frozen)
-          rec.skip(kSamplerLaws, "frozen walk",
-                   "rejection inside the frozen tree's unexpanded nodes too expensive");
-      }
-    } else if (!is_resolved) {
-      rec.skip(kSamplerLaws, "exact and refined walk", "tree not resolved within the node budget");
-    }
-    run.timing_ms["sampler_laws"] = ms_since(t0);
-
-    // ── 3a. soundness of the bounds ────────────────────────────────────────────────────────
-    t0 = Clock::now();
-    {
-      const std::string what = mutate_tree(resolved, mut);
-      if (!what.empty()) run.measurements["mutation_applied_resolved"] = what;
-      std::vector<const Constellation*> trees = {&resolved};
-      if (full) trees.push_back(&*full);
-      std::int64_t pairs = 0, bad = 0;
-      double worst = 0.0;
-      for (const Constellation* t : trees) {
-        for (Eigen::Index j = 0; j < mc.points.cols(); ++j) {
-          const double f = mc.points_cost[j];
-          for (NodeId u = t->locate(mc.points.col(j)); u != kNoNode; u = t->node(u).parent) {
-            const Node& n = t->node(u);
-            const double tol =
-                1e-9 * std::max({1.0, std::abs(n.cost_lower), std::abs(n.cost_upper)});
-            ++pairs;
-            const double excess = std::max(n.cost_lower - f, f - n.cost_upper);
-            if (excess > tol) {
-              ++bad;
-              worst = std::max(worst, excess);
-            }
-          }
-        }
-      }
-      rec.check(kSoundness, "node_bounds_contain_sampled_outputs", pairs, bad,
-                {{"worst_excess", worst}, {"points", mc.points.cols()}});
-      if (full) {
-        std::int64_t lbad = 0;
-        for (const LeafData& L : leaves) {
-          const Node& n = full->node(L.node);
-          const double tol = 1e-7 * std::max({1.0, std::abs(L.fmin), std::abs(L.fmax)});
-          if (L.fmin < n.cost_lower - tol || L.fmax > n.cost_upper + tol) ++lbad;
-        }
-        rec.check(kSoundness, "leaf_bounds_contain_lp_range",
-                  static_cast<std::int64_t>(leaves.size()), lbad);
-      }
-      // The bounding method on the root box (decorated under shrink-bounds-1pct).
-      const std::unique_ptr<Bounder> bounder = bounder_under_test(opts.bounder, mut);
-      const OutputBounds ob = bound_over_box(net, box, *bounder);
-      std::int64_t outside = 0;
-      for (Eigen::Index j = 0; j < mc.points.cols(); ++j)
-        if (mc.points_cost[j] < ob.lower[0] || mc.points_cost[j] > ob.upper[0]) ++outside;
-      if (mc.min_cost < ob.lower[0]) ++outside;
-      rec.check(kSoundness, "box_bounds_contain_sampled_outputs", mc.points.cols() + 1, outside,
-                {{"lower", ob.lower[0]}, {"upper", ob.upper[0]}});
-    }
-    run.timing_ms["soundness"] = ms_since(t0);
-
-    // ── 4. estimator accuracy ──────────────────────────────────────────────────────────────
-    t0 = Clock::now();
-    {
-      struct Poly {
-        LinearConstraints lc;
-        std::string origin;
-        Reference ref;
-        double tree_mass = 0.0;  // the tree's own estimate: orders the polytopes (tails first)
-      };
-      std::vector<Poly> polys;
-      for (const LeafData& L : leaves) {
-        if (L.safe.p > 0.0)
-          polys.push_back(
-              {LinearConstraints::from_polytope(L.region.with_row(L.f.gradient, C - L.f.offset)),
-               "leaf-safe-part:" + L.pattern, L.safe, L.safe.p});
-        polys.push_back({LinearConstraints::from_polytope(L.region),
-                         "leaf:" + L.pattern,
-                         {},
-                         full->node(L.node).mass.probability});
-      }
-      for (NodeId t : resolved.frontier()) {
-        const Node& n = resolved.node(t);
-        if (!n.dead() && n.mass.probability > 0.0)
-          polys.push_back({LinearConstraints::from_polytope(n.region),
-                           "frontier:" + resolved.path(t),
-                           {},
-                           n.mass.probability});
-      }
-      // A deterministic spread: the smallest masses first (tails), then every k-th. Ordered by
-      // the tree's masses, so that references (adaptive quadrature at d = 3, 2·10⁵-sample tilting
-      // above) are computed for the chosen polytopes only: a d = 3 tree of 1 000 nodes spent
-      // 300 s on references of polytopes it did not test.
-      std::vector<std::size_t> pick;
-      if (!polys.empty()) {
-        std::vector<std::pair<double, std::size_t>> by_mass;
-        for (std::size_t i = 0; i < polys.size(); ++i) by_mass.emplace_back(polys[i].tree_mass, i);
-        std::sort(by_mass.begin(), by_mass.end());
-        const std::size_t K = std::min<std::size_t>(B.estimator_polytopes_for(d), by_mass.size());
-        std::set<std::size_t> chosen;
-        for (std::size_t i = 0; i < K / 2; ++i) chosen.insert(by_mass[i].second);
-        for (std::size_t i = 0; chosen.size() < K && i < by_mass.size();
-             i += std::max<std::size_t>(1, by_mass.size() / K))
-          chosen.insert(by_mass[i].second);
-        pick.assign(chosen.begin(), chosen.end());
-        for (std::size_t i : pick)
-          if (polys[i].ref.method.empty())
-            polys[i].ref = reference_mass(g, polys[i].lc, spec.seed, 5000 + i);
-      }
-      std::vector<std::string> names = mass_estimator_names();
-      // "tilting" is the constellation's default for d ≥ 3 even where the factory table does not
-      // list it: then it is constructed directly.
-      const bool tilting_registered =
-          std::find(names.begin(), names.end(), "tilting") != names.end();
-      if (!tilting_registered) names.push_back("tilting");
-      // Randomised estimators that accept an error target (genz, mc) run at a requested 5 %
-      // relative error, doubling their points up to 64× the budget: with the fixed budget alone,
-      // a rare-event integrand gives shift means so heavy-tailed (a few non-zero points) that
-      // their sample variance is no error bar at all, and a z-test would judge noise.
-      EstimatorOptions eo;
-      eo.samples = B.estimator_samples;
-      eo.rel_error = 0.05;
-      eo.max_samples = 64 * B.estimator_samples;
-      std::map<std::string, std::pair<std::int64_t, std::int64_t>> coverage;
-      std::int64_t exact_checked = 0, exact_bad = 0;
-      double worst_rel = 0.0;
-      for (std::size_t pi_idx = 0; pi_idx < pick.size(); ++pi_idx) {
-        const Poly& P = polys[pick[pi_idx]];
-        std::vector<std::pair<std::string, MassEstimate>> got;
-        for (std::size_t e = 0; e < names.size(); ++e) {
-          std::unique_ptr<MassEstimator> est;
-          if (names[e] == "tilting" && !tilting_registered) {
-            est = std::make_unique<TiltingEstimator>(eo);
-            if (mut == Mutation::kTailBias)
-              est = std::make_unique<TailBiasedEstimator>(std::move(est));
-          } else {
-            est = estimator_under_test(names[e], eo, mut);
-          }
-          if (!est->supports_dimension(d)) continue;
-          RandomStream rng(spec.seed,
-                           derive_stream(StreamPurpose::kVerify, 7000 + pick[pi_idx], e));
-          got.emplace_back(names[e], est->estimate(g, P.lc, rng));
-        }
-        for (const auto& [name, m] : got) {
-          const double sd = estimate_sd(m);
-          if (P.ref.exact) {
-            if (m.error_kind == ErrorKind::kRounding || sd == 0.0) {
-              ++exact_checked;
-              const double rel = P.ref.p > 0 ? std::abs(m.probability - P.ref.p) / P.ref.p
-                                             : std::abs(m.probability);
-              worst_rel = std::max(worst_rel, rel);
-              if (rel > 1e-8) ++exact_bad;
-              continue;
-            }
-            if (name == "mc" && m.probability * static_cast<double>(m.samples) < 50) continue;
-            if (!std::isfinite(sd)) continue;  // e.g. genz with no point inside: no error bar
-            if (outside_error_domain(m)) {
-              rec.skip(kEstimatorAccuracy, fmt::format("estimator_z:{}:{}", name, P.origin),
-                       fmt::format("reported relative error {:.3g} > {}: outside the stated "
-                                   "domain of its error bar (genz.hpp, Limits)",
-                                   m.relative_error, kMaxQmcRelativeError));
-              continue;
-            }
-            const double sd_all = std::hypot(sd, P.ref.sd);
-            const double z = (m.probability - P.ref.p) / sd_all;
-            double p;
-            json power = relative_power(sd_all / P.ref.p);
-            if (m.error_kind == ErrorKind::kThreeSigma) {
-              power["dof"] = std::max(1, eo.randomizations - 1);
-              const boost::math::students_t tdist(std::max(1, eo.randomizations - 1));
-              p = 2.0 * boost::math::cdf(boost::math::complement(tdist, std::abs(z)));
-            } else {
-              p = stats::normal_two_sided_p(z);
-            }
-            rec.test(kEstimatorAccuracy, fmt::format("estimator_z:{}:{}", name, P.origin), z, p,
-                     {{"estimate", m.probability},
-                      {"reference", P.ref.p},
-                      {"sd", sd},
-                      {"reference_sd", P.ref.sd},
-                      {"reference_method", P.ref.method},
-                      {"power", power}});
-            auto& cv = coverage[name];
-            ++cv.first;
-            if (std::abs(z) <= 1.959963984540054) ++cv.second;
-          }
-        }
-        if (!P.ref.exact) {
-          // d ≥ 5: randomised estimators against each other.
-          for (std::size_t a = 0; a < got.size(); ++a)
-            for (std::size_t b2 = a + 1; b2 < got.size(); ++b2) {
-              const MassEstimate &x = got[a].second, &y = got[b2].second;
-              const double s = std::hypot(estimate_sd(x), estimate_sd(y));
-              if (s <= 0.0 || got[a].first == "mc" || got[b2].first == "mc") continue;
-              if (outside_error_domain(x) || outside_error_domain(y)) {
-                rec.skip(
-                    kEstimatorAccuracy,
-                    fmt::format("estimators_agree:{}:{}:{}", got[a].first, got[b2].first, P.origin),
-                    "a reported relative error above the stated domain of its error bar");
-                continue;
-              }
-              const double z = (x.probability - y.probability) / s;
-              rec.test(
-                  kEstimatorAccuracy,
-                  fmt::format("estimators_agree:{}:{}:{}", got[a].first, got[b2].first, P.origin),
-                  z, stats::normal_two_sided_p(z),
-                  {{"power", relative_power(s / (0.5 * (x.probability + y.probability)))}});
-            }
-        }
-      }
-      if (exact_checked > 0)
-        rec.check(kEstimatorAccuracy, "exact_estimators_match_reference", exact_checked, exact_bad,
-                  {{"worst_relative_error", worst_rel}});
-      for (const auto& [name, cv] : coverage) {
-        if (cv.first < 5) continue;
-        const double p = stats::binomial_exact_p(cv.second, cv.first, 0.95);
-        rec.test(kEstimatorAccuracy, "coverage_95:" + name,
-                 static_cast<double>(cv.second) / static_cast<double>(cv.first), p,
-                 {{"within", cv.second}, {"of", cv.first}});
-      }
-      run.measurements["estimator_polytopes"] = pick.size();
-    }
-    run.timing_ms["estimator_accuracy"] = ms_since(t0);
-
-    // ── 5. reproducibility ─────────────────────────────────────────────────────────────────
-    t0 = Clock::now();
-    {
-      McRequest rq;
-      rq.proposals = B.repro_proposals;
-      rq.limit = C;
-      rq.patterns = !leaves.empty();
-      rq.keep_safe = 64;
-      rq.thread_dependent_seed = mut == Mutation::kThreadSeed;
-      rq.threads = 1;
-      const McResult one = run_mc(net, g, box, rq, spec.seed, 4);
-      rq.threads = 2;
-      const McResult two = run_mc(net, g, box, rq, spec.seed, 4);
-      const bool same = one.patterns == two.patterns && one.safe == two.safe &&
-                        one.accepted == two.accepted && one.min_cost == two.min_cost &&
-                        same_matrix(one.safe_draws, two.safe_draws);
-      rec.check(kReproducibility, "ground_truth_mc_1_vs_2_threads", 1, same ? 0 : 1);
-
-      std::vector<Query> queries(4, query);
-      CensoredSamplerOptions so;
-      so.mode = SamplingMode::kWalk;
-      so.count = 6;
-      so.seed = spec.seed;
-      so.node_budget = B.repro_node_budget_for(d);
-      so.estimator = opts.estimator;
-      so.threads = 1;
-      const std::vector<QueryResult> r1 = sample_batch(queries, so);
-      so.threads = 2;
-      const std::vector<QueryResult> r2 = sample_batch(queries, so);
-      std::int64_t compared = 0, differ = 0;
-      for (std::size_t q = 0; q < r1.size(); ++q) {
-        if (r1[q].actions.size() != r2[q].actions.size()) {
-          ++differ;
-          continue;
-        }
-        for (std::size_t i = 0; i < r1[q].actions.size(); ++i) {
-          const ActionReport &a = r1[q].actions[i], &b = r2[q].actions[i];
-          ++compared;
-          const bool eq = a.outcome == b.outcome && same_matrix(a.action, b.action) &&
-                          a.path == b.path &&
-                          (a.log_density == b.log_density ||
-                           (std::isnan(a.log_density) && std::isnan(b.log_density)));
-          if (!eq) ++differ;
-        }
-      }
-      rec.check(kReproducibility, "sample_batch_1_vs_2_threads", compared, differ);
-      if (mc.safe_draws.cols() >= 40) {
-        const Eigen::MatrixXd X = mc.safe_draws.leftCols(20), Y = mc.safe_draws.middleCols(20, 20);
-        const int saved = omp_get_max_threads();
-        omp_set_num_threads(1);
-        const stats::EnergyResult e1 = stats::energy_test(X, Y, 49, spec.seed, 99);
-        omp_set_num_threads(2);
-        const stats::EnergyResult e2 = stats::energy_test(X, Y, 49, spec.seed, 99);
-        omp_set_num_threads(saved);
-        rec.check(kReproducibility, "energy_test_1_vs_2_threads", 1,
-                  (e1.p_value == e2.p_value && e1.statistic == e2.statistic) ? 0 : 1);
-      }
-    }
-    run.timing_ms["reproducibility"] = ms_since(t0);
+    CaseState s(spec, ctx, run);
+    s.problem = build_problem(spec, ctx.source_dir);
+    choose_tree_options(s);
+    timed(s, "enumeration", enumerate_case_leaves);
+    timed(s, "limit", choose_limit);
+    timed(s, "ground_truth_mc", run_ground_truth);
+    record_ground_truth(s);
+    check_leaf_probabilities(s);
+    timed(s, "leaf_safe_masses", compute_exact_law);
+    timed(s, "resolve", resolve_tree);
+    timed(s, "completeness", check_completeness);
+    timed(s, "sampler_laws", check_sampler_laws);
+    timed(s, "soundness", check_soundness);
+    timed(s, "estimator_accuracy", check_estimator_accuracy);
+    timed(s, "reproducibility", check_reproducibility);
   } catch (const std::exception& e) {
     run.status = "error";
     run.message = e.what();

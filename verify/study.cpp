@@ -19,7 +19,7 @@
 #include "constellation/error.hpp"
 #include "constellation/json_util.hpp"
 #include "constellation/normal.hpp"
-#include "constellation/stats.hpp"
+#include "constellation/verify/stats.hpp"
 
 namespace constellation::verify {
 namespace {
@@ -143,31 +143,39 @@ std::string summary_stem(const StudyOptions& o, bool sharded) {
   return s;
 }
 
-StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& o,
-                       const std::string& label) {
-  struct Row {
-    std::string case_id, property, name, kind;
-    double statistic = 0, p = 1;
-    std::int64_t checked = 0, violations = 0;
-    double detectable = std::numeric_limits<double>::quiet_NaN();  // at 80 % power
-    std::string effect_unit;
-    json power;  // the test's power record (details.power), if any
-  };
+namespace {
+
+// One test or check of one case: a row of the CSV.
+struct Row {
+  std::string case_id, property, name, kind;
+  double statistic = 0, p = 1;
+  std::int64_t checked = 0, violations = 0;
+  double detectable = std::numeric_limits<double>::quiet_NaN();  // at 80 % power
+  std::string effect_unit;
+  json power;  // the test's power record (details.power), if any
+};
+
+// The rows of every case file, with the run's p-values (in row order) and totals.
+struct CaseRows {
   std::vector<Row> rows;
   std::vector<double> pvals;
   int ok = 0, errors = 0;
   json error_cases = json::array();
   double total_ms = 0.0, mc_seconds = 0.0;
   std::int64_t mc_draws = 0;
-  std::map<std::string, double> timing;
+  std::map<std::string, double> timing;  // ms by step, summed over cases
+};
+
+CaseRows collect_rows(const std::vector<json>& case_files) {
+  CaseRows c;
   for (const json& f : case_files) {
     const CaseRun r = case_run_from_json(f.at("result"));
     const std::string id = f.at("key").at("case_id").get<std::string>();
     if (r.status == "ok") {
-      ++ok;
+      ++c.ok;
     } else {
-      ++errors;
-      error_cases.push_back({{"case", id}, {"message", r.message}});
+      ++c.errors;
+      c.error_cases.push_back({{"case", id}, {"message", r.message}});
     }
     const auto new_row = [&id](const std::string& property, const std::string& name,
                                const char* kind) {
@@ -186,43 +194,45 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
         row.power = t.details["power"];
         row.effect_unit = row.power.value("unit", "");
       }
-      rows.push_back(std::move(row));
-      pvals.push_back(t.p_value);
+      c.rows.push_back(std::move(row));
+      c.pvals.push_back(t.p_value);
     }
-    for (const CheckRecord& c : r.checks) {
-      Row row = new_row(c.property, c.name, "check");
-      row.checked = c.checked;
-      row.violations = c.violations;
-      rows.push_back(std::move(row));
+    for (const CheckRecord& k : r.checks) {
+      Row row = new_row(k.property, k.name, "check");
+      row.checked = k.checked;
+      row.violations = k.violations;
+      c.rows.push_back(std::move(row));
     }
-    for (const auto& [k, v] : r.timing_ms.items()) timing[k] += v.get<double>();
-    total_ms += r.timing_ms.value("total", 0.0);
+    for (const auto& [k, v] : r.timing_ms.items()) c.timing[k] += v.get<double>();
+    c.total_ms += r.timing_ms.value("total", 0.0);
     if (r.measurements.contains("mc_seconds")) {
-      mc_seconds += r.measurements["mc_seconds"].get<double>();
-      mc_draws += r.measurements["mc_proposals"].get<std::int64_t>();
+      c.mc_seconds += r.measurements["mc_seconds"].get<double>();
+      c.mc_draws += r.measurements["mc_proposals"].get<std::int64_t>();
     }
   }
-  // Power (docs/design.md §6): the effect each test detects with probability ≥ 80 % at the per-test
-  // level α/K (Bonferroni; Holm rejects whatever Bonferroni does). Computed here, where the
-  // number of tests K is known.
-  const double alpha_per_test =
-      kFamilyWiseAlpha / static_cast<double>(std::max<std::size_t>(1, pvals.size()));
-  for (Row& r : rows)
-    if (!r.power.is_null()) r.detectable = detectable_effect(r.power, alpha_per_test);
-  const std::vector<double> holm = stats::holm_adjust(pvals);
-  const std::vector<double> bh = stats::benjamini_hochberg_adjust(pvals);
-  struct Prop {
-    int tests = 0, checks = 0, rejected = 0, discoveries = 0;
-    std::int64_t checked = 0, violations = 0;
-    double min_p = 1.0, min_holm = 1.0;
-    json failures = json::array();
-    std::map<std::string, std::vector<double>> detectable;  // by effect unit
-  };
-  std::map<std::string, Prop> props;
+  return c;
+}
+
+// A property's tally over the run.
+struct PropertyTally {
+  int tests = 0, checks = 0, rejected = 0, discoveries = 0;
+  std::int64_t checked = 0, violations = 0;
+  double min_p = 1.0, min_holm = 1.0;
+  json failures = json::array();
+  std::map<std::string, std::vector<double>> detectable;  // by effect unit
+  bool tested() const { return tests + checks > 0; }
+  bool holds() const { return rejected == 0 && violations == 0; }
+};
+
+// Holm-adjusted verdicts per test (holm, bh: adjusted p-values in the order of the test rows).
+std::map<std::string, PropertyTally> tally_properties(const std::vector<Row>& rows,
+                                                      const std::vector<double>& holm,
+                                                      const std::vector<double>& bh) {
+  std::map<std::string, PropertyTally> props;
   for (const std::string& p : property_names()) props[p];
   std::size_t ti = 0;
   for (const Row& r : rows) {
-    Prop& P = props[r.property];
+    PropertyTally& P = props[r.property];
     if (r.kind == "test") {
       ++P.tests;
       if (std::isfinite(r.detectable)) P.detectable[r.effect_unit].push_back(r.detectable);
@@ -250,18 +260,14 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
                               {"checked", r.checked}});
     }
   }
+  return props;
+}
+
+json properties_json(const std::map<std::string, PropertyTally>& props, double alpha_per_test) {
   json pj = json::object();
-  bool pass = errors == 0 && !case_files.empty();
-  json failed = json::array();
-  for (const auto& [name, P] : props) {
-    const bool tested = P.tests + P.checks > 0;
-    const bool holds = P.rejected == 0 && P.violations == 0;
-    if (!holds) {
-      pass = false;
-      failed.push_back(name);
-    }
-    pj[name] = {{"holds", holds},
-                {"tested", tested},
+  for (const auto& [name, P] : props)
+    pj[name] = {{"holds", P.holds()},
+                {"tested", P.tested()},
                 {"tests", P.tests},
                 {"rejected_holm", P.rejected},
                 {"bh_discoveries", P.discoveries},
@@ -272,24 +278,52 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
                 {"violations", P.violations},
                 {"failures", P.failures},
                 {"power", power_json(P.detectable, alpha_per_test)}};
-  }
-  json pv = {{"count", pvals.size()}};
+  return pj;
+}
+
+// The KS test of all p-values against U(0, 1) and their deciles (from 10 p-values on).
+struct Uniformity {
+  json record;
   bool uniform = true;
-  if (pvals.size() >= 10) {
-    const stats::KsResult k = stats::ks_uniform(pvals);
-    std::vector<int> hist(10, 0);
-    for (double p : pvals) ++hist[std::min(9, static_cast<int>(p * 10.0))];
-    uniform = k.p_value >= kUniformityAlpha;
-    pv["ks_statistic"] = k.statistic;
-    pv["ks_p_value"] = k.p_value;
-    pv["ks_method"] = std::string(stats::to_string(k.method));
-    pv["histogram_deciles"] = hist;
-    pv["uniform_at_1e-3"] = uniform;
-  }
+};
+Uniformity p_value_uniformity(const std::vector<double>& pvals) {
+  Uniformity u;
+  u.record = {{"count", pvals.size()}};
+  if (pvals.size() < 10) return u;
+  const stats::KsResult k = stats::ks_uniform(pvals);
+  std::vector<int> hist(10, 0);
+  for (double p : pvals) ++hist[std::min(9, static_cast<int>(p * 10.0))];
+  u.uniform = k.p_value >= kUniformityAlpha;
+  u.record["ks_statistic"] = k.statistic;
+  u.record["ks_p_value"] = k.p_value;
+  u.record["ks_method"] = std::string(stats::to_string(k.method));
+  u.record["histogram_deciles"] = hist;
+  u.record["uniform_at_1e-3"] = u.uniform;
+  return u;
+}
+
+struct Verdict {
+  bool pass = false;
+  json failed = json::array();
+};
+Verdict verdict_of(const CaseRows& c, std::size_t case_count,
+                   const std::map<std::string, PropertyTally>& props, bool uniform) {
+  Verdict v;
+  v.pass = c.errors == 0 && case_count > 0;
+  for (const auto& [name, P] : props)
+    if (!P.holds()) {
+      v.pass = false;
+      v.failed.push_back(name);
+    }
   if (!uniform) {
-    pass = false;
-    failed.push_back("p_value_uniformity");
+    v.pass = false;
+    v.failed.push_back("p_value_uniformity");
   }
+  return v;
+}
+
+json summary_json(const CaseRows& c, std::size_t case_count, const StudyOptions& o,
+                  const std::string& label, json properties, json p_values, const Verdict& v) {
   json s;
   s["schema_version"] = kVerifySchemaVersion;
   s["command"] = "verify";
@@ -300,26 +334,34 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
   s["mutation"] = std::string(to_string(o.mutation));
   s["shard"] = {{"index", o.shard_index}, {"count", o.shard_count}};
   s["cases"] = {
-      {"total", case_files.size()}, {"ok", ok}, {"error", errors}, {"errors", error_cases}};
+      {"total", case_count}, {"ok", c.ok}, {"error", c.errors}, {"errors", c.error_cases}};
   s["multiple_testing"] = {{"correction", "holm"},
                            {"family_wise_alpha", kFamilyWiseAlpha},
                            {"bh_fdr", kFalseDiscoveryRate},
                            {"uniformity_alpha", kUniformityAlpha}};
-  s["properties"] = pj;
-  s["p_values"] = pv;
-  s["verdict"] = {{"pass", pass}, {"failed", failed}};
-  s["timing"] = {{"case_seconds_total", total_ms / 1000.0},
-                 {"ground_truth_mc_draws", mc_draws},
-                 {"ground_truth_mc_seconds", mc_seconds},
+  s["properties"] = std::move(properties);
+  s["p_values"] = std::move(p_values);
+  s["verdict"] = {{"pass", v.pass}, {"failed", v.failed}};
+  s["timing"] = {{"case_seconds_total", c.total_ms / 1000.0},
+                 {"ground_truth_mc_draws", c.mc_draws},
+                 {"ground_truth_mc_seconds", c.mc_seconds},
                  {"ground_truth_mc_draws_per_second",
-                  mc_seconds > 0 ? static_cast<double>(mc_draws) / mc_seconds : 0.0}};
+                  c.mc_seconds > 0 ? static_cast<double>(c.mc_draws) / c.mc_seconds : 0.0}};
   json tj = json::object();
-  for (const auto& [k, v] : timing) tj[k] = v / 1000.0;
+  for (const auto& [k, t] : c.timing) tj[k] = t / 1000.0;
   s["timing"]["seconds_by_step"] = tj;
+  return s;
+}
 
+// The one-screen stdout summary (verify/README.md, "How to read a verdict").
+std::string summary_text(const CaseRows& c, std::size_t case_count, const StudyOptions& o,
+                         const std::string& label,
+                         const std::map<std::string, PropertyTally>& props, double alpha_per_test,
+                         const json& pv, bool uniform, const std::vector<double>& bh,
+                         const Verdict& v) {
   std::ostringstream txt;
-  txt << fmt::format("constellation verify: {} ({} cases: {} ok, {} error){}\n", label,
-                     case_files.size(), ok, errors,
+  txt << fmt::format("constellation verify: {} ({} cases: {} ok, {} error){}\n", label, case_count,
+                     c.ok, c.errors,
                      o.shard_count > 1 ? fmt::format(", shard {}/{}", o.shard_index, o.shard_count)
                                        : std::string());
   txt << fmt::format("{:<20} {:>6} {:>6} {:>8} {:>10} {:>8} {:>10}  {}\n", "property", "tests",
@@ -327,18 +369,18 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
   for (const auto& [name, P] : props)
     txt << fmt::format("{:<20} {:>6} {:>6} {:>8} {:>10} {:>8} {:>10.3g}  {}\n", name, P.tests,
                        P.rejected, P.checks, P.checked, P.violations, P.min_holm,
-                       (P.tests + P.checks == 0)                ? "untested"
-                       : (P.rejected == 0 && P.violations == 0) ? "holds"
-                                                                : "FAILS");
+                       !P.tested() ? "untested"
+                       : P.holds() ? "holds"
+                                   : "FAILS");
   txt << fmt::format(
       "power: effect detected with probability ≥ 80 % at α/K = {:.3g} per test "
       "(median over tests; best in brackets)\n",
       alpha_per_test);
   for (const auto& [name, P] : props)
-    for (const auto& [unit, v] : P.detectable) {
-      const json q = power_json({{unit, v}}, alpha_per_test)[unit];
+    for (const auto& [unit, d] : P.detectable) {
+      const json q = power_json({{unit, d}}, alpha_per_test)[unit];
       txt << fmt::format("  {:<20} {:<13} {:>5} tests: {:.3g} [{:.3g}]{}\n", name,
-                         unit == "relative" ? "relative err" : "cdf distance", v.size(),
+                         unit == "relative" ? "relative err" : "cdf distance", d.size(),
                          q["median"].get<double>(), q["best"].get<double>(),
                          unit == "relative" ? " (relative error of the tested probability)"
                                             : " (sup |F − G| between the laws)");
@@ -347,46 +389,70 @@ StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& 
     txt << fmt::format(
         "p-values: {} tests, KS vs uniform D = {:.4f}, p = {:.3g} ({}); Holm at α = {}, BH "
         "discoveries at {}: {}\n",
-        pvals.size(), pv["ks_statistic"].get<double>(), pv["ks_p_value"].get<double>(),
+        c.pvals.size(), pv["ks_statistic"].get<double>(), pv["ks_p_value"].get<double>(),
         uniform ? "uniform" : "NOT uniform", kFamilyWiseAlpha, kFalseDiscoveryRate,
         std::count_if(bh.begin(), bh.end(), [](double q) { return q <= kFalseDiscoveryRate; }));
   txt << fmt::format("ground truth: {:.3g} draws in {:.1f} s ({:.3g} draws/s); cases {:.1f} s\n",
-                     static_cast<double>(mc_draws), mc_seconds,
-                     mc_seconds > 0 ? static_cast<double>(mc_draws) / mc_seconds : 0.0,
-                     total_ms / 1000.0);
-  for (const json& e : error_cases)
+                     static_cast<double>(c.mc_draws), c.mc_seconds,
+                     c.mc_seconds > 0 ? static_cast<double>(c.mc_draws) / c.mc_seconds : 0.0,
+                     c.total_ms / 1000.0);
+  for (const json& e : c.error_cases)
     txt << fmt::format("error in {}: {}\n", e["case"].get<std::string>(),
                        e["message"].get<std::string>());
-  txt << fmt::format("verdict: {}{}\n", pass ? "PASS" : "FAIL",
-                     pass ? std::string() : " (" + failed.dump() + ")");
+  txt << fmt::format("verdict: {}{}\n", v.pass ? "PASS" : "FAIL",
+                     v.pass ? std::string() : " (" + v.failed.dump() + ")");
+  return txt.str();
+}
 
-  // Files: summary JSON and a tidy CSV.
-  const bool sharded = o.shard_count > 1;
-  const std::filesystem::path stem = o.out / summary_stem(o, sharded);
-  write_json_file(std::filesystem::path(stem.string() + ".json"), s);
-  {
-    const std::filesystem::path csv = stem.string() + ".csv";
-    const std::filesystem::path tmp = csv.string() + ".tmp";
-    std::ofstream out(tmp);
-    out << "case,property,kind,name,statistic,p_value,holm_p_value,bh_q_value,checked,"
-           "violations,detectable_effect_80,effect_unit\n";
-    std::size_t k = 0;
-    for (const Row& r : rows) {
-      if (r.kind == "test") {
-        out << fmt::format("{},{},test,{},{},{},{},{},,,{},{}\n", csv_escape(r.case_id), r.property,
-                           csv_escape(r.name), r.statistic, r.p, holm[k], bh[k],
-                           std::isfinite(r.detectable) ? fmt::format("{}", r.detectable) : "",
-                           r.effect_unit);
-        ++k;
-      } else {
-        out << fmt::format("{},{},check,{},,,,,{},{},,\n", csv_escape(r.case_id), r.property,
-                           csv_escape(r.name), r.checked, r.violations);
-      }
+// The tidy CSV: one row per test or check with its raw, Holm and BH p-values.
+void write_csv(const std::filesystem::path& csv, const std::vector<Row>& rows,
+               const std::vector<double>& holm, const std::vector<double>& bh) {
+  const std::filesystem::path tmp = csv.string() + ".tmp";
+  std::ofstream out(tmp);
+  out << "case,property,kind,name,statistic,p_value,holm_p_value,bh_q_value,checked,"
+         "violations,detectable_effect_80,effect_unit\n";
+  std::size_t k = 0;
+  for (const Row& r : rows) {
+    if (r.kind == "test") {
+      out << fmt::format("{},{},test,{},{},{},{},{},,,{},{}\n", csv_escape(r.case_id), r.property,
+                         csv_escape(r.name), r.statistic, r.p, holm[k], bh[k],
+                         std::isfinite(r.detectable) ? fmt::format("{}", r.detectable) : "",
+                         r.effect_unit);
+      ++k;
+    } else {
+      out << fmt::format("{},{},check,{},,,,,{},{},,\n", csv_escape(r.case_id), r.property,
+                         csv_escape(r.name), r.checked, r.violations);
     }
-    out.close();
-    std::filesystem::rename(tmp, csv);
   }
-  return {s, txt.str(), pass};
+  out.close();
+  std::filesystem::rename(tmp, csv);
+}
+
+}  // namespace
+
+StudySummary summarize(const std::vector<json>& case_files, const StudyOptions& o,
+                       const std::string& label) {
+  CaseRows c = collect_rows(case_files);
+  // Power (docs/design.md §6): the effect each test detects with probability ≥ 80 % at the
+  // per-test level α/K (Bonferroni; Holm rejects whatever Bonferroni does). Computed here, where
+  // the number of tests K is known.
+  const double alpha_per_test =
+      kFamilyWiseAlpha / static_cast<double>(std::max<std::size_t>(1, c.pvals.size()));
+  for (Row& r : c.rows)
+    if (!r.power.is_null()) r.detectable = detectable_effect(r.power, alpha_per_test);
+  const std::vector<double> holm = stats::holm_adjust(c.pvals);
+  const std::vector<double> bh = stats::benjamini_hochberg_adjust(c.pvals);
+  const std::map<std::string, PropertyTally> props = tally_properties(c.rows, holm, bh);
+  const Uniformity u = p_value_uniformity(c.pvals);
+  const Verdict v = verdict_of(c, case_files.size(), props, u.uniform);
+  const json s = summary_json(c, case_files.size(), o, label,
+                              properties_json(props, alpha_per_test), u.record, v);
+  const std::string text = summary_text(c, case_files.size(), o, label, props, alpha_per_test,
+                                        u.record, u.uniform, bh, v);
+  const std::filesystem::path stem = o.out / summary_stem(o, o.shard_count > 1);
+  write_json_file(std::filesystem::path(stem.string() + ".json"), s);
+  write_csv(stem.string() + ".csv", c.rows, holm, bh);
+  return {s, text, v.pass};
 }
 
 StudySummary run_study(const StudyOptions& o) {

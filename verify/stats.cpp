@@ -1,4 +1,4 @@
-#include "constellation/stats.hpp"
+#include "constellation/verify/stats.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -9,7 +9,7 @@
 #include <numbers>
 #include <numeric>
 
-namespace constellation::stats {
+namespace constellation::verify::stats {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -625,4 +625,4 @@ std::uint64_t uniform_index(RandomStream& rng, std::uint64_t n) {
   return static_cast<std::uint64_t>(prod >> 64);
 }
 
-}  // namespace constellation::stats
+}  // namespace constellation::verify::stats

@@ -22,7 +22,7 @@
 
 #include "constellation/rng.hpp"
 
-namespace constellation::stats {
+namespace constellation::verify::stats {
 
 // ── Distributions ───────────────────────────────────────────────────────────────────────────
 // P(χ²_dof ≥ x) = Q(dof/2, x/2), the regularised upper incomplete gamma (Boost.Math gamma_q).
@@ -157,4 +157,4 @@ std::vector<double> benjamini_hochberg_adjust(const std::vector<double>& p);
 // bias). n ≥ 1.
 std::uint64_t uniform_index(RandomStream& rng, std::uint64_t n);
 
-}  // namespace constellation::stats
+}  // namespace constellation::verify::stats
