@@ -33,6 +33,7 @@ set(CONSTELLATION_WARNINGS -Wall -Wextra -Wpedantic -Wno-maybe-uninitialized)
 
 add_subdirectory(core)
 add_subdirectory(verify)
+add_subdirectory(studies)
 add_subdirectory(app)
 
 if(CONSTELLATION_BUILD_TESTS)

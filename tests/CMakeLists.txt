@@ -10,7 +10,7 @@ target_include_directories(constellation_test_support INTERFACE ${CMAKE_CURRENT_
 target_compile_definitions(constellation_test_support INTERFACE
   CONSTELLATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(constellation_test_support INTERFACE
-  constellation::core constellation::verify Catch2::Catch2WithMain rapidcheck_catch rapidcheck)
+  constellation::core constellation::verify constellation::studies Catch2::Catch2WithMain rapidcheck_catch rapidcheck)
 
 file(GLOB CONSTELLATION_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(test_source IN LISTS CONSTELLATION_TEST_SOURCES)
@@ -30,7 +30,9 @@ foreach(test_source IN LISTS CONSTELLATION_TEST_SOURCES)
 endforeach()
 
 # Command-line contract tests (exit codes, messages, JSON fields): tests/cli/*.cmake, each a
-# list of add_test calls against $<TARGET_FILE:constellation>.
+# list of tests against $<TARGET_FILE:constellation>. JSON outputs are parsed and checked by
+# cli_json_test (tests/support/cli_json.cmake); error messages are matched on stderr.
+include(${CMAKE_CURRENT_SOURCE_DIR}/support/cli_json.cmake)
 file(GLOB CONSTELLATION_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cmake)
 foreach(cli_test IN LISTS CONSTELLATION_CLI_TESTS)
   include(${cli_test})
