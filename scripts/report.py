@@ -386,7 +386,7 @@ def section_complexity(R, cx):
         R.add()
         return
     cfg = cx["config"]
-    R.add(f"`constellation study-complexity` (core/app/cmd_study.cpp) on seeded random ReLU "
+    R.add(f"`constellation study-complexity` (studies/complexity_study.cpp) on seeded random ReLU "
           f"networks `d → w → … → w → 1` with L = 1, 2, 3 hidden layers of width w = n/L "
           f"(He-scaled Gaussian weights, `random_network`), policy N(0, I_d) on the box ±3.5σ, "
           f"splitting `{cfg['split']}`, bounds `{cfg['bounder']}`, masses exact-2d (d = 2) or "
@@ -594,15 +594,10 @@ def complexity_work(R, cx):
             f"2^{r['n']} ≈ 10^{r['log10_bound_deeppoly_calls']:.0f}")
 
 
-def unit_cost_lookup(cx):
-    return {(u["d"], u["depth"], u["n"], u["network"]): u for u in cx.get("unit_costs", [])}
-
-
 def complexity_time(R, cx):
     walk = [r for r in cx.get("walk", []) if r["variant"] == "opportunistic=0"]
     if not walk:
         return
-    units = unit_cost_lookup(cx)
     fig, axes, dims, depths = complexity_grid(cx, walk)
     masses = sorted({r["target_safe_mass"] for r in walk}, reverse=True)
     for i, L in enumerate(depths):
@@ -621,14 +616,14 @@ def complexity_time(R, cx):
                 if am:
                     ax.plot([r["n"] for r in am], [r["amortised"]["median_wall_us"] for r in am],
                             ":", marker=".", color=col, label=f"{mass_label(p)} amortised")
-            bn, bt = [], []
-            for n in sorted({r["n"] for r in rs}):
-                u = units.get((d, L, n, 0))
-                if u and u.get("select_child_us") is not None:
-                    bn.append(n)
-                    bt.append(min(10 ** min(math.log10(2) * (n - 1) +
-                                            math.log10(2 * u["deeppoly_us"] + u["select_child_us"]),
-                                            300), 1e300))
+            # The bound as the study wrote it (log10_bound_us: 2^n·t_DP + 2^(n−1)·t_SC from the
+            # unit costs of network 0), not recomputed here.
+            bound = {}
+            for r in rs:
+                if r["network"] == 0 and r.get("log10_bound_us") is not None:
+                    bound.setdefault(r["n"], r["log10_bound_us"])
+            bn = sorted(bound)
+            bt = [min(10 ** min(bound[n], 300), 1e300) for n in bn]
             if bn:
                 ax.plot(bn, bt, "--", color="black", lw=1.2, label="bound 2^n·DP + 2^(n−1)·SC")
             finish_axes(ax, f"d = {d}, L = {L}", "hidden neurons n" if i == len(depths) - 1 else "",

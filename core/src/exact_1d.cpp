@@ -8,6 +8,7 @@
 
 #include "constellation/adaptive_quadrature.hpp"
 #include "constellation/error.hpp"
+#include "constellation/golden_section.hpp"
 #include "constellation/normal.hpp"
 
 namespace constellation {
@@ -79,27 +80,11 @@ double log_equicorrelated_box_probability(const Eigen::VectorXd& lower,
     return v;
   };
   // The log-integrand is concave in w (Prékopa): golden section for its maximum.
-  constexpr double kGolden = 0.6180339887498949;
-  double lo = -60.0, hi = 60.0;
-  double x1 = hi - kGolden * (hi - lo), x2 = lo + kGolden * (hi - lo);
-  double f1 = log_f(x1), f2 = log_f(x2);
-  for (int it = 0; it < 300 && hi - lo > 1e-12; ++it) {
-    if (f1 < f2) {
-      lo = x1;
-      x1 = x2;
-      f1 = f2;
-      x2 = lo + kGolden * (hi - lo);
-      f2 = log_f(x2);
-    } else {
-      hi = x2;
-      x2 = x1;
-      f2 = f1;
-      x1 = hi - kGolden * (hi - lo);
-      f1 = log_f(x1);
-    }
-  }
-  const double w_star = f1 > f2 ? x1 : x2;
-  const double M = std::max(f1, f2);
+  const GoldenSectionResult mode = golden_section_maximum(
+      log_f, -60.0, 60.0,
+      {.max_iterations = 300, .width_tolerance = 1e-12, .relative_width = false});
+  const double w_star = mode.x;
+  const double M = mode.value;
   if (!std::isfinite(M)) return -kInf;
   // log φ alone falls by more than 800 within 40 units of the maximum.
   const double breaks[3] = {w_star - 40.0, w_star, w_star + 40.0};

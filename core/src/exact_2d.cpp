@@ -12,6 +12,7 @@
 
 #include "constellation/adaptive_quadrature.hpp"
 #include "constellation/error.hpp"
+#include "constellation/golden_section.hpp"
 #include "constellation/normal.hpp"
 
 namespace constellation {
@@ -544,26 +545,11 @@ MassEstimate log_quadrature_mass(const HalfPlanes& hp, const Edges& edges,
     a = std::max(t_lo, -40.0);
     b = std::min(t_hi, 40.0);
   }
-  constexpr double kGolden = 0.6180339887498949;
-  double x1 = b - kGolden * (b - a), x2 = a + kGolden * (b - a);
-  double f1 = f(x1), f2 = f(x2);
-  for (int it = 0; it < 200 && b - a > 1e-13 * (1.0 + std::abs(a)); ++it) {
-    if (f1 < f2) {
-      a = x1;
-      x1 = x2;
-      f1 = f2;
-      x2 = a + kGolden * (b - a);
-      f2 = f(x2);
-    } else {
-      b = x2;
-      x2 = x1;
-      f2 = f1;
-      x1 = b - kGolden * (b - a);
-      f1 = f(x1);
-    }
-  }
-  const double t_star = f1 > f2 ? x1 : x2;
-  const double M = std::max(f1, f2);
+  const GoldenSectionResult mode = golden_section_maximum(
+      [&](double t) { return f(t); }, a, b,
+      {.max_iterations = 200, .width_tolerance = 1e-13, .relative_width = true});
+  const double t_star = mode.x;
+  const double M = mode.value;
   MassEstimate est;
   est.path = "log-quadrature";
   est.error_kind = ErrorKind::kRounding;
