@@ -67,7 +67,7 @@ struct MassEstimate {
 
 struct EstimatorOptions {
   std::int64_t samples = 20000;  // points per estimate (MC draws; QMC points over all shifts)
-  int randomizations = 10;       // QMC random shifts (genz, tilting-qmc)
+  int randomizations = 10;       // QMC random shifts (genz)
   // Requested accuracy (0 = none): estimators that support it (genz, mc) start with `samples`
   // points and double them until error ≤ max(abs_error, rel_error · probability) or
   // max_samples is reached. Without a request, exactly `samples` points are used.
