@@ -1,7 +1,7 @@
 // Tests of exact_2d.cpp: Owen's T against mpmath and Boost, polygon masses against
-// datasets/cdf-cases/README.md (P1–P5b, B5, B6), geometric identities (half-planes, wedges, quadrants,
-// rotations), both computation paths against each other, unbounded and degenerate regions, far
-// tails beyond the smallest double, and the d = 3 slice reference (P6, P7).
+// datasets/cdf-cases/README.md (P1–P5b, B5, B6), geometric identities (half-planes, wedges,
+// quadrants, rotations), both computation paths against each other, unbounded and degenerate
+// regions, far tails beyond the smallest double, and the d = 3 slice reference (P6, P7).
 #include "constellation/exact_2d.hpp"
 
 #include <boost/math/special_functions/owens_t.hpp>
@@ -14,6 +14,7 @@
 #include "constellation/error.hpp"
 #include "constellation/exact_1d.hpp"
 #include "constellation/normal.hpp"
+#include "support/helpers.hpp"
 
 using namespace constellation;
 using Catch::Matchers::Contains;
@@ -25,13 +26,7 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 const double kPi = std::numbers::pi;
 
-LinearConstraints rows(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
-  LinearConstraints c;
-  c.A = A;
-  c.upper = b;
-  c.lower = Eigen::VectorXd::Constant(b.size(), -kInf);
-  return c;
-}
+using constellation::test::upper_rows;
 
 MassEstimate mass(const Gaussian& g, const LinearConstraints& c,
                   Exact2dPath path = Exact2dPath::kAuto) {
@@ -51,7 +46,7 @@ LinearConstraints regular_polygon(int n, double r, double phase = 0.0) {
     A(k, 0) = std::cos(phase + 2.0 * kPi * k / n);
     A(k, 1) = std::sin(phase + 2.0 * kPi * k / n);
   }
-  return rows(A, Eigen::VectorXd::Constant(n, r));
+  return upper_rows(A, Eigen::VectorXd::Constant(n, r));
 }
 
 LinearConstraints rotated(const LinearConstraints& c, double angle) {
@@ -132,16 +127,16 @@ TEST_CASE("exact-2d: reference polytopes of datasets/cdf-cases/README.md", "[exa
   Eigen::MatrixXd A(3, 2);
   // P1: x ≥ 0, y ≥ 0, x + y ≤ 1 → 2(1/8 − T(1/√2, 1)).
   A << -1, 0, 0, -1, 1, 1;
-  const MassEstimate p1 = mass(g, rows(A, Eigen::Vector3d(0, 0, 1)));
+  const MassEstimate p1 = mass(g, upper_rows(A, Eigen::Vector3d(0, 0, 1)));
   CHECK_THAT(p1.probability, WithinAbs(0.0677300307008491, 2e-16));
   CHECK(p1.path == "owens-t");
   CHECK(p1.error < 1e-14);
   // P2: 45° wedge at the origin (origin on the boundary): 1/8.
   A << -1, 0, 0, -1, -1, 1;
-  CHECK_THAT(mass(g, rows(A, Eigen::Vector3d(0, 0, 0))).probability, WithinAbs(0.125, 1e-16));
+  CHECK_THAT(mass(g, upper_rows(A, Eigen::Vector3d(0, 0, 0))).probability, WithinAbs(0.125, 1e-16));
   // P2b: a redundant third row: 1/4.
   A << -1, 0, 0, -1, -1, -1;
-  CHECK_THAT(mass(g, rows(A, Eigen::Vector3d(0, 0, 0))).probability, WithinAbs(0.25, 1e-16));
+  CHECK_THAT(mass(g, upper_rows(A, Eigen::Vector3d(0, 0, 0))).probability, WithinAbs(0.25, 1e-16));
   // P3: regular hexagon, inradius 1 and 2: 1 − 12 T(r, 1/√3).
   CHECK_THAT(mass(g, regular_polygon(6, 1.0)).probability, WithinAbs(0.4231530446692407, 1e-15));
   CHECK_THAT(mass(g, regular_polygon(6, 2.0)).probability, WithinAbs(0.8878168857219026, 1e-15));
@@ -153,13 +148,13 @@ TEST_CASE("exact-2d: reference polytopes of datasets/cdf-cases/README.md", "[exa
   A4 << 1, 0, -1, 0, 0, 1, 0, -1, 1, 1;
   Eigen::VectorXd b4(5);
   b4 << 2, 1, 1.5, 1, 2.5;
-  CHECK_THAT(mass(g4, rows(A4, b4)).probability, WithinAbs(0.509573733565649, 1e-14));
+  CHECK_THAT(mass(g4, upper_rows(A4, b4)).probability, WithinAbs(0.509573733565649, 1e-14));
   // P5 and P5b: tails, full relative accuracy through the log-space path.
   A << -1, 0, 0, -1, 1, 1;
-  const MassEstimate p5 = mass(g, rows(A, Eigen::Vector3d(-4, -4, 9)));
+  const MassEstimate p5 = mass(g, upper_rows(A, Eigen::Vector3d(-4, -4, 9)));
   CHECK(p5.path == "log-quadrature");
   CHECK_THAT(p5.probability, WithinRel(9.437288314716792e-10, 1e-13));
-  const MassEstimate p5b = mass(g, rows(A, Eigen::Vector3d(-10, -10, 21)));
+  const MassEstimate p5b = mass(g, upper_rows(A, Eigen::Vector3d(-10, -10, 21)));
   CHECK(p5b.path == "log-quadrature");
   CHECK_THAT(p5b.probability, WithinRel(5.804246104641045e-47, 1e-13));
   CHECK(p5b.relative_error < 1e-9);
@@ -194,7 +189,7 @@ TEST_CASE("exact-2d: half-planes, quadrants, wedges and strips", "[exact_2d]") {
       CAPTURE(c, angle);
       Eigen::MatrixXd A(1, 2);
       A << std::cos(angle), std::sin(angle);
-      const MassEstimate e = mass(g, rows(A, Eigen::VectorXd::Constant(1, c)));
+      const MassEstimate e = mass(g, upper_rows(A, Eigen::VectorXd::Constant(1, c)));
       CHECK(e.path == "interval");
       CHECK_THAT(e.log_probability, WithinRel(log_normal_cdf(c), 1e-14));
     }
@@ -215,13 +210,13 @@ TEST_CASE("exact-2d: half-planes, quadrants, wedges and strips", "[exact_2d]") {
     Eigen::MatrixXd A(2, 2);
     A << 0.0, -1.0, -std::sin(theta), std::cos(theta);  // y ≥ 0 and the ray at angle θ
     CAPTURE(theta);
-    CHECK_THAT(mass(g, rows(A, Eigen::Vector2d::Zero())).probability,
+    CHECK_THAT(mass(g, upper_rows(A, Eigen::Vector2d::Zero())).probability,
                WithinAbs(theta / (2 * kPi), 1e-15));
   }
   // A strip far out: 30 ≤ n·z ≤ 30.5 (parallel rows: the 1-D formula).
   Eigen::MatrixXd A(2, 2);
   A << 0.6, 0.8, -0.6, -0.8;
-  const MassEstimate strip = mass(g, rows(A, Eigen::Vector2d(30.5, -30.0)));
+  const MassEstimate strip = mass(g, upper_rows(A, Eigen::Vector2d(30.5, -30.0)));
   CHECK(strip.path == "interval");
   CHECK_THAT(strip.log_probability, WithinRel(log_normal_interval(30.0, 30.5), 1e-14));
   // No rows: the whole plane.
@@ -237,8 +232,8 @@ TEST_CASE("exact-2d: rotation invariance and path agreement", "[exact_2d]") {
   Eigen::MatrixXd A(3, 2);
   A << -1, 0, 0, -1, 1, 1;
   const std::vector<LinearConstraints> cases = {
-      rows(A, Eigen::Vector3d(0, 0, 1)), rows(A, Eigen::Vector3d(1, 0.5, 0.5)),
-      rows(A, Eigen::Vector3d(-1, -1.5, 4)), regular_polygon(5, 0.8, 0.1),
+      upper_rows(A, Eigen::Vector3d(0, 0, 1)), upper_rows(A, Eigen::Vector3d(1, 0.5, 0.5)),
+      upper_rows(A, Eigen::Vector3d(-1, -1.5, 4)), regular_polygon(5, 0.8, 0.1),
       regular_polygon(8, 2.5, 0.3)};
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const double p = mass(g, cases[i]).probability;
@@ -281,7 +276,7 @@ TEST_CASE("exact-2d: far tails stay finite and accurate in log space", "[exact_2
   // kExact2dTailMass, so the log path takes over; the two agree to the T-sum's accuracy.
   Eigen::MatrixXd A(3, 2);
   A << -1, 0, 0, -1, 1, 1;
-  const LinearConstraints small = rows(A, Eigen::Vector3d(0.5, 0.5, -1.0 + 1e-4));
+  const LinearConstraints small = upper_rows(A, Eigen::Vector3d(0.5, 0.5, -1.0 + 1e-4));
   const MassEstimate thin = mass(standard2(), small);
   CHECK(thin.path == "log-quadrature");
   const MassEstimate by_t = mass(standard2(), small, Exact2dPath::kOwensT);
@@ -295,13 +290,13 @@ TEST_CASE("exact-2d: empty and measure-zero regions", "[exact_2d]") {
   Eigen::MatrixXd A(2, 2);
   A << 1, 0, -1, 0;
   // x ≤ −1 and x ≥ 1.
-  CHECK(mass(g, rows(A, Eigen::Vector2d(-1, -1))).status == MassStatus::kEmpty);
+  CHECK(mass(g, upper_rows(A, Eigen::Vector2d(-1, -1))).status == MassStatus::kEmpty);
   // x ≤ 0 and x ≥ 0: a line.
-  CHECK(mass(g, rows(A, Eigen::Vector2d(0, 0))).status == MassStatus::kEmpty);
+  CHECK(mass(g, upper_rows(A, Eigen::Vector2d(0, 0))).status == MassStatus::kEmpty);
   // A point: x ≥ 0, y ≥ 0, x + y ≤ 0.
   Eigen::MatrixXd B(3, 2);
   B << -1, 0, 0, -1, 1, 1;
-  const MassEstimate point = mass(g, rows(B, Eigen::Vector3d(0, 0, 0)));
+  const MassEstimate point = mass(g, upper_rows(B, Eigen::Vector3d(0, 0, 0)));
   CHECK(point.status == MassStatus::kEmpty);
   CHECK(point.log_probability == -kInf);
   // A segment: 0 ≤ x ≤ 0, 0 ≤ y ≤ 1.
@@ -322,7 +317,7 @@ TEST_CASE("exact_3d_by_slices: P6 and P7", "[exact_2d]") {
   Eigen::MatrixXd A(4, 3);
   A << -1, 0, 0, 0, -1, 0, 0, 0, -1, 1, 1, 1;
   const Gaussian g(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity());
-  const MassEstimate p6 = exact_3d_by_slices(g, rows(A, Eigen::Vector4d(0, 0, 0, 1)));
+  const MassEstimate p6 = exact_3d_by_slices(g, upper_rows(A, Eigen::Vector4d(0, 0, 0, 1)));
   CHECK_THAT(p6.probability, WithinRel(0.009135573425445707, 1e-12));
   // P7: cut cube, μ = (0.2, −0.1, 0.3), correlated Σ.
   Eigen::Matrix3d S;

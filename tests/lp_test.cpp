@@ -12,6 +12,7 @@
 #include "constellation/error.hpp"
 #include "constellation/polygon.hpp"
 #include "constellation/rng.hpp"
+#include "support/helpers.hpp"
 
 using namespace constellation;
 using Catch::Matchers::WithinAbs;
@@ -22,12 +23,7 @@ namespace {
 // dual feasibility tolerances are 1e-7 on unit-norm rows over boxes of side ≤ 2).
 constexpr double kLpTol = 1e-7;
 
-Eigen::VectorXd vec(std::initializer_list<double> v) {
-  Eigen::VectorXd x(static_cast<Eigen::Index>(v.size()));
-  int i = 0;
-  for (double e : v) x[i++] = e;
-  return x;
-}
+using constellation::test::vec;
 
 Box cube(int d, double lo, double hi) {
   return Box::validated(Eigen::VectorXd::Constant(d, lo), Eigen::VectorXd::Constant(d, hi));

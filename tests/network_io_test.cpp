@@ -14,6 +14,7 @@
 
 #include "constellation/error.hpp"
 #include "constellation/rng.hpp"
+#include "support/helpers.hpp"
 
 using namespace constellation;
 namespace fs = std::filesystem;
@@ -113,7 +114,7 @@ struct PlainNnet {
 };
 
 // Bitwise equality of doubles (distinguishes -0 from 0).
-bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+using constellation::test::same_bits;
 
 void require_bit_identical(const Network& a, const Network& b) {
   REQUIRE(a.num_layers() == b.num_layers());

@@ -13,17 +13,13 @@
 
 #include "constellation/error.hpp"
 #include "constellation/rng.hpp"
+#include "support/helpers.hpp"
 
 using namespace constellation;
 
 namespace {
 
-Eigen::VectorXd vec(std::initializer_list<double> v) {
-  Eigen::VectorXd x(static_cast<Eigen::Index>(v.size()));
-  int i = 0;
-  for (double e : v) x[i++] = e;
-  return x;
-}
+using constellation::test::vec;
 
 Box cube(int d, double lo, double hi) {
   return Box::validated(Eigen::VectorXd::Constant(d, lo), Eigen::VectorXd::Constant(d, hi));

@@ -14,40 +14,26 @@ file(WRITE ${_paper} [=[
 ]}
 ]=])
 # Bounds are widened outward by 1e-12 of the magnitude of the computation (~3e-11 here): 5.5
-# prints as 5.50000000004, 1 as 0.99999999997, 0 as -1.6e-11. The patterns allow up to 1e-9.
-set(_one "0\\.999999999[0-9]*")
-set(_zero "-[0-9.]+e-(1[0-9]|[2-9][0-9]|[1-9][0-9][0-9])")
-set(_5_5 "5\\.500000000[0-9]*")
-set(_2 "2\\.000000000[0-9]*")
-set(_7 "7\\.000000000[0-9]*")
-
-add_test(NAME cli:bounds:deeppoly COMMAND ${_cli} bounds ${_paper} --lower -1,-1 --upper 1,1)
-set_tests_properties(cli:bounds:deeppoly PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"command\": \"bounds\".*\"lower\": \\[[ \n]*${_one},[ \n]*${_zero}[ \n]*\\].*\"method\": \"deeppoly\".*\"upper\": \\[[ \n]*${_5_5},[ \n]*${_2}[ \n]*\\]")
-
-add_test(NAME cli:bounds:interval
-         COMMAND ${_cli} bounds ${_paper} --lower -1,-1 --upper 1,1 --method interval)
-set_tests_properties(cli:bounds:interval PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"lower\": \\[[ \n]*${_one},[ \n]*${_zero}[ \n]*\\].*\"method\": \"interval\".*\"upper\": \\[[ \n]*${_7},[ \n]*${_2}[ \n]*\\]")
-
-add_test(NAME cli:bounds:deeppoly_lp
-         COMMAND ${_cli} bounds ${_paper} --lower -1,-1 --upper 1,1 --method deeppoly-lp)
-set_tests_properties(cli:bounds:deeppoly_lp PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"lp_calls\": 0,.*\"method\": \"deeppoly-lp\".*\"upper\": \\[[ \n]*${_5_5},[ \n]*${_2}[ \n]*\\]")
-
+# prints as 5.50000000004, 1 as 0.99999999997, 0 as -1.6e-11. The checks allow up to 1e-9.
+set(_x11_lower "lower.0 >= 0.999999999" "lower.0 <= 1" "lower.1 < 0" "lower.1 >= -1e-9")
+set(_x12_upper "upper.1 >= 2" "upper.1 <= 2.000000001")
+cli_json_test(NAME cli:bounds:deeppoly ARGS bounds ${_paper} --lower -1,-1 --upper 1,1
+  CHECKS "command == bounds" "method == deeppoly" ${_x11_lower} ${_x12_upper}
+         "upper.0 >= 5.5" "upper.0 <= 5.500000001")
+cli_json_test(NAME cli:bounds:interval ARGS bounds ${_paper} --lower -1,-1 --upper 1,1 --method interval
+  CHECKS "method == interval" ${_x11_lower} ${_x12_upper} "upper.0 >= 7" "upper.0 <= 7.000000001")
+cli_json_test(NAME cli:bounds:deeppoly_lp
+  ARGS bounds ${_paper} --lower -1,-1 --upper 1,1 --method deeppoly-lp
+  CHECKS "method == deeppoly-lp" "lp_calls == 0" ${_x12_upper} "upper.0 >= 5.5"
+         "upper.0 <= 5.500000001")
 # 62 inputs = 60 state + 2 action: the box is over the action.
 string(REPEAT "0.1," 59 _state)
 set(_state "${_state}0.1")
-add_test(NAME cli:bounds:state
-         COMMAND ${_cli} bounds ${_nets}/random_62x8x8x1_seed7.json --state ${_state}
-                 --lower -1,-1 --upper 1,1)
-set_tests_properties(cli:bounds:state PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"lower\": \\[[ \n]*-?[0-9][^]]*\\].*\"state\": \\[.*\"upper\": \\[[ \n]*-?[0-9]")
-
-add_test(NAME cli:bounds:list COMMAND ${_cli} bounds --list)
-set_tests_properties(cli:bounds:list PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "^\\[[ \n]*\"interval\",[ \n]*\"deeppoly\",[ \n]*\"deeppoly-lp\"[ \n]*\\][ \n]*$")
-
+cli_json_test(NAME cli:bounds:state
+  ARGS bounds ${_nets}/random_62x8x8x1_seed7.json --state ${_state} --lower -1,-1 --upper 1,1
+  CHECKS "lower length 1" "lower.0 type NUMBER" "upper.0 type NUMBER" "state length 60")
+cli_json_test(NAME cli:bounds:list ARGS bounds --list
+  CHECKS ". length 3" "0 == interval" "1 == deeppoly" "2 == deeppoly-lp")
 # Bad input: message on stderr and exit code 3 (kExitInputError) or 2 (usage), via sh.
 add_test(NAME cli:bounds:inverted_box
          COMMAND sh -c "\"$0\" bounds \"$1\" --lower 1,-1 --upper -1,1 2>&1; echo \"exit=$?\""

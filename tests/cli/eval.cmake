@@ -1,37 +1,27 @@
 # `constellation eval`: outputs on shipped networks, clipping of .nnet inputs, conditioning, and
 # the exit code (3) and message of bad input. Expected values were computed independently
-# with plain Python loops over the files (float64), matched here to 12 significant digits.
+# with plain Python loops over the files (float64), checked here to 12 significant digits.
 set(_cli $<TARGET_FILE:constellation>)
 set(_nets ${PROJECT_SOURCE_DIR}/datasets/networks)
 set(_acas ${PROJECT_SOURCE_DIR}/datasets/acasxu/ACASXU_run2a_1_1_batch_2000.nnet)
 
-add_test(NAME cli:eval:json_output
-         COMMAND ${_cli} eval ${_nets}/random_2x8x8x1_seed1.json --input 0.5,-0.25)
-set_tests_properties(cli:eval:json_output PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"command\": \"eval\".*\"output\": \\[[ \n]*0\\.408553396674[0-9]*[ \n]*\\].*\"schema_version\": 1")
-
-add_test(NAME cli:eval:json_has_no_clipped
-         COMMAND ${_cli} eval ${_nets}/random_2x8x8x1_seed1.json --input 0.5,-0.25)
-set_tests_properties(cli:eval:json_has_no_clipped PROPERTIES LABELS unit
-  FAIL_REGULAR_EXPRESSION "clipped")
-
-add_test(NAME cli:eval:nnet_output
-         COMMAND ${_cli} eval ${_acas} --input 30000,0.5,-0.5,300,400)
-set_tests_properties(cli:eval:nnet_output PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"clipped\": false.*\"output\": \\[[ \n]*-0\\.480096458567[0-9]*,[ \n]*0\\.421579506839[0-9]*,[ \n]*0\\.394174458805[0-9]*,[ \n]*0\\.391112038849[0-9]*,[ \n]*0\\.410910061205[0-9]*[ \n]*\\]")
-
-add_test(NAME cli:eval:nnet_clipped
-         COMMAND ${_cli} eval ${_acas} --input 70000,0.1,0.2,500,500)
-set_tests_properties(cli:eval:nnet_clipped PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"clipped\": true.*\"evaluated_at\": \\[[ \n]*60760\\.0,")
-
+cli_json_test(NAME cli:eval:json_output ARGS eval ${_nets}/random_2x8x8x1_seed1.json --input 0.5,-0.25
+  CHECKS "command == eval" "schema_version == 1" "output length 1"
+         "output.0 >= 0.408553396674" "output.0 < 0.408553396675" "clipped absent")
+cli_json_test(NAME cli:eval:nnet_output ARGS eval ${_acas} --input 30000,0.5,-0.5,300,400
+  CHECKS "clipped == false" "output length 5"
+         "output.0 <= -0.480096458567" "output.0 > -0.480096458568"
+         "output.1 >= 0.421579506839" "output.1 < 0.421579506840"
+         "output.2 >= 0.394174458805" "output.2 < 0.394174458806"
+         "output.3 >= 0.391112038849" "output.3 < 0.391112038850"
+         "output.4 >= 0.410910061205" "output.4 < 0.410910061206")
+cli_json_test(NAME cli:eval:nnet_clipped ARGS eval ${_acas} --input 70000,0.1,0.2,500,500
+  CHECKS "clipped == true" "evaluated_at.0 >= 60760" "evaluated_at.0 <= 60760")
 # Conditioning on a 60-entry state leaves the 2 action inputs.
-add_test(NAME cli:eval:state
-         COMMAND ${_cli} eval ${_nets}/random_62x8x8x1_seed7.json --input 0.1,0.2
-                 --state 0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0)
-set_tests_properties(cli:eval:state PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"output\": \\[[ \n]*-?[0-9].*\"state\": \\[")
-
+string(REPEAT "0," 59 _state)
+cli_json_test(NAME cli:eval:state
+  ARGS eval ${_nets}/random_62x8x8x1_seed7.json --input 0.1,0.2 --state ${_state}0
+  CHECKS "output.0 type NUMBER" "state length 60")
 # Bad input: message on stderr and exit code 3 (kExitInputError), checked together via sh.
 add_test(NAME cli:eval:missing_file
          COMMAND sh -c "\"$0\" eval /nonexistent/net.json --input 1,2 2>&1; echo \"exit=$?\"" ${_cli})

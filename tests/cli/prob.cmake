@@ -9,41 +9,39 @@ set(_cases ${PROJECT_SOURCE_DIR}/datasets/cdf-cases)
 set(_dir ${CMAKE_CURRENT_BINARY_DIR}/prob_cases)
 file(MAKE_DIRECTORY ${_dir})
 
-add_test(NAME cli:prob:list COMMAND ${_cli} prob --list)
-set_tests_properties(cli:prob:list PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"command\": \"prob\".*\"estimators\": \\[.*\"name\": \"exact-1d\".*\"name\": \"exact-2d\".*\"name\": \"mc\".*\"name\": \"genz\"")
+cli_json_test(NAME cli:prob:list ARGS prob --list
+  CHECKS "command == prob" "estimators.0.name == exact-1d" "estimators.1.name == exact-2d"
+         "estimators.2.name == mc" "estimators.3.name == genz" "estimators.4.name == tilting")
 
 # P1 (d = 2): exact-2d by default, 0.0677300307008491 (Owen's T identity).
-add_test(NAME cli:prob:P1 COMMAND ${_cli} prob ${_cases}/P1.json)
-set_tests_properties(cli:prob:P1 PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"error_kind\": \"rounding\".*\"estimator\": \"exact-2d\".*\"path\": \"owens-t\".*\"probability\": 0\\.06773003070084[89].*\"status\": \"ok\"")
+cli_json_test(NAME cli:prob:P1 ARGS prob ${_cases}/P1.json
+  CHECKS "error_kind == rounding" "estimator == exact-2d" "path == owens-t" "status == ok"
+         "probability >= 0.067730030700848" "probability <= 0.067730030700850")
 
 # P5b: 5.804246104641045e-47, log −106.4629096...; the log-space path.
-add_test(NAME cli:prob:P5b COMMAND ${_cli} prob ${_cases}/P5b.json)
-set_tests_properties(cli:prob:P5b PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"log_probability\": -106\\.46290963.*\"path\": \"log-quadrature\".*\"probability\": 5\\.80424610464[0-9]*e-47")
+cli_json_test(NAME cli:prob:P5b ARGS prob ${_cases}/P5b.json
+  CHECKS "path == log-quadrature" "log_probability <= -106.46290963" "log_probability > -106.46290964"
+         "probability >= 5.80424610464e-47" "probability < 5.80424610465e-47")
 
 # B1 (d = 3): genz by default; 0.8279848975 to the 3σ error of 20000 points (≈ 1e-4).
-add_test(NAME cli:prob:B1 COMMAND ${_cli} prob ${_cases}/B1.json --seed 7)
-set_tests_properties(cli:prob:B1 PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"error_kind\": \"three-sigma\".*\"estimator\": \"genz\".*\"probability\": 0\\.82[789][0-9]*,.*\"seed\": 7,.*\"status\": \"ok\"")
+cli_json_test(NAME cli:prob:B1 ARGS prob ${_cases}/B1.json --seed 7
+  CHECKS "error_kind == three-sigma" "estimator == genz" "seed == 7" "status == ok"
+         "probability >= 0.827" "probability < 0.830")
 
 # mc with explicit --samples and --seed: the sample count is echoed.
-add_test(NAME cli:prob:mc COMMAND ${_cli} prob ${_cases}/P4.json --estimator mc --samples 5000 --seed 3)
-set_tests_properties(cli:prob:mc PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"error_kind\": \"standard-error\".*\"estimator\": \"mc\".*\"probability\": 0\\.5[01][0-9]*,.*\"samples\": 5000,.*\"seed\": 3,")
+cli_json_test(NAME cli:prob:mc ARGS prob ${_cases}/P4.json --estimator mc --samples 5000 --seed 3
+  CHECKS "error_kind == standard-error" "estimator == mc" "samples == 5000" "seed == 3"
+         "probability >= 0.50" "probability < 0.52")
 
 # d = 1: exact-1d by default; P(−1 ≤ x ≤ 2) with x ~ N(0.5, 4) = Φ(0.75) − Φ(−0.75).
 file(WRITE ${_dir}/one_d.json [=[{"mean": [0.5], "covariance": [[4]], "lower": [-1], "upper": [2]}]=])
-add_test(NAME cli:prob:one_d COMMAND ${_cli} prob ${_dir}/one_d.json)
-set_tests_properties(cli:prob:one_d PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"estimator\": \"exact-1d\".*\"probability\": 0\\.546745295246[0-9]*")
+cli_json_test(NAME cli:prob:one_d ARGS prob ${_dir}/one_d.json
+  CHECKS "estimator == exact-1d" "probability >= 0.546745295246" "probability < 0.546745295247")
 
 # Empty polytope: x ≤ −1 and x ≥ 1.
 file(WRITE ${_dir}/empty.json [=[{"mean": [0, 0], "covariance": [[1, 0], [0, 1]], "A": [[1, 0], [-1, 0]], "b": [-1, -1]}]=])
-add_test(NAME cli:prob:empty COMMAND sh -c "\"$0\" prob \"$1\"; echo \"exit=$?\"" ${_cli} ${_dir}/empty.json)
-set_tests_properties(cli:prob:empty PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"log_probability\": \"-inf\".*\"probability\": 0\\.0,.*\"status\": \"empty\".*exit=0")
+cli_json_test(NAME cli:prob:empty ARGS prob ${_dir}/empty.json EXIT 0
+  CHECKS "log_probability == -inf" "probability <= 0" "probability >= 0" "status == empty")
 
 # Bad input: message on stderr and exit code 3.
 # A function, not a macro: macro arguments are re-parsed, which would turn the regex escapes
@@ -82,9 +80,8 @@ _prob_bad(missing [=[{"mean": [0], "upper": [1]}]=]
 
 # A semidefinite covariance goes to mc by default: x₀ = x₁, P(x₀ ≤ 1, x₁ ≤ 2) = Φ(1).
 file(WRITE ${_dir}/semidefinite_ok.json [=[{"mean": [0, 0], "covariance": [[1, 1], [1, 1]], "upper": [1, 2]}]=])
-add_test(NAME cli:prob:semidefinite COMMAND ${_cli} prob ${_dir}/semidefinite_ok.json --samples 4000)
-set_tests_properties(cli:prob:semidefinite PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"estimator\": \"mc\".*\"probability\": 0\\.8[1-6][0-9]*,")
+cli_json_test(NAME cli:prob:semidefinite ARGS prob ${_dir}/semidefinite_ok.json --samples 4000
+  CHECKS "estimator == mc" "probability >= 0.81" "probability < 0.87")
 
 add_test(NAME cli:prob:no_case COMMAND sh -c "\"$0\" prob 2>&1; echo \"exit=$?\"" ${_cli})
 set_tests_properties(cli:prob:no_case PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION

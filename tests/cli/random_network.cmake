@@ -15,10 +15,8 @@ foreach(_spec "2,8,8,1;1;random_2x8x8x1_seed1" "68,64,64,1;8;random_68x64x64x1_s
                        PASS_REGULAR_EXPRESSION "identical")
 endforeach()
 
-add_test(NAME cli:random-network:stdout
-         COMMAND ${_cli} random-network --sizes 2,3,1 --seed 4 --scale 0.5)
-set_tests_properties(cli:random-network:stdout PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "\"command\": \"random-network\".*\"network\": {.*\"layers\": \\[.*\"scale\": 0\\.5.*\"seed\": 4")
+cli_json_test(NAME cli:random-network:stdout ARGS random-network --sizes 2,3,1 --seed 4 --scale 0.5
+  CHECKS "command == random-network" "network.layers length 2" "scale == 0.5" "seed == 4")
 
 add_test(NAME cli:random-network:bad_sizes
          COMMAND sh -c "\"$0\" random-network --sizes 2,0,1 --seed 1 2>&1; echo \"exit=$?\"" ${_cli})

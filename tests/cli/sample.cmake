@@ -6,11 +6,6 @@ set(_q ${PROJECT_SOURCE_DIR}/datasets/queries)
 set(_n ${PROJECT_SOURCE_DIR}/datasets/networks)
 set(_bad ${CMAKE_CURRENT_BINARY_DIR}/cli_bad_queries)
 
-function(_sample_test name regex)
-  add_test(NAME cli:sample:${name} COMMAND ${ARGN})
-  set_tests_properties(cli:sample:${name} PROPERTIES LABELS unit TIMEOUT 60 PASS_REGULAR_EXPRESSION "${regex}")
-endfunction()
-
 # Runs the tool through sh so that stderr and the exit code are matched together.
 function(_sample_error_test name regex)
   add_test(NAME cli:sample:${name}
@@ -18,46 +13,63 @@ function(_sample_error_test name regex)
   set_tests_properties(cli:sample:${name} PROPERTIES LABELS unit TIMEOUT 60 PASS_REGULAR_EXPRESSION "${regex}")
 endfunction()
 
-# --- sample, every mode
-_sample_test(walk "\"command\": \"sample\".*\"log_density\".*\"path_probability\".*\"source\": \"(safe-node|leaf|opportunistic)\".*\"seed\": 4,.*\"safe_mass\""
-             ${_cli} sample ${_q}/small_2x4x1.json --count 3 --seed 4)
-_sample_test(walk_62 "\"outcome\": \"action\".*\"safe\": true"
-             ${_cli} sample ${_q}/point_62x8x8x1_1e-2.json --count 2)
-_sample_test(exact "\"mode\": \"exact\".*\"resolved\": true"
-             ${_cli} sample ${_q}/small_2x8x8x1.json --mode exact --count 2)
-_sample_test(rejection "\"source\": \"rejection\".*\"box_sampler\": \"truncated-coordinates\".*\"safe_fraction\""
-             ${_cli} sample ${_q}/small_2x4x1.json --mode rejection --count 5)
-_sample_test(linear_tangent "\"model_cost\".*\"source\": \"linear\".*\"linear_model\": \"tangent-at-mean\""
-             ${_cli} sample ${_q}/small_2x4x1.json --mode linear --count 3)
-_sample_test(linear_network "\"linear_model\": \"network\""
-             ${_cli} sample ${_q}/point_62x8x8x1_linear.json --mode linear --count 3 --projection qp)
-_sample_test(split_and_estimator "\"estimator\": \"genz\".*\"split\": \"network-order\".*\"samples\""
-             ${_cli} sample ${_q}/small_2x4x4x1.json --split network-order --estimator genz)
-_sample_test(law_exact_trials "\"law\": \"exact-trials\".*\"outcome\": \"action\""
-             ${_cli} sample ${_q}/point_62x8x8x1_1e-2.json --law exact-trials --count 3)
-_sample_test(no_safe_action "\"outcome\": \"no-safe-action\".*\"root_dead\": true"
-             ${_cli} sample ${_q}/no_safe_action.json --count 4)
-_sample_test(rejection_budget "\"outcome\": \"budget\""
-             ${_cli} sample ${_q}/no_safe_action.json --mode rejection --max-proposals 1000)
-_sample_test(fallback "\"safe\": false.*\"source\": \"fallback\""
-             ${_cli} sample ${_q}/no_safe_action.json --mode rejection --time-limit-ms 1
-                     --max-proposals 1000000000000)
-_sample_test(list "\"bounders\".*\"estimators\".*\"exact-2d\".*\"modes\".*\"rejection\".*\"splits\".*\"widest-bound\""
-             ${_cli} sample --list)
-_sample_test(list_splits "\"splits\".*\"network-order\"" ${_cli} sample --list-splits)
+# --- sample, every mode (JSON parsed: tests/support/json_check.cmake)
+cli_json_test(NAME cli:sample:walk ARGS sample ${_q}/small_2x4x1.json --count 3 --seed 4
+  CHECKS "command == sample" "seed == 4" "samples length 3" "samples.0.log_density type NUMBER"
+         "samples.0.path_probability type NUMBER"
+         "samples.0.source MATCHES ^(safe-node|leaf|opportunistic)$" "stats.safe_mass type OBJECT")
+cli_json_test(NAME cli:sample:walk_62 ARGS sample ${_q}/point_62x8x8x1_1e-2.json --count 2
+  CHECKS "samples length 2" "samples.0.outcome == action" "samples.0.safe == true"
+         "samples.1.outcome == action" "samples.1.safe == true")
+cli_json_test(NAME cli:sample:exact ARGS sample ${_q}/small_2x8x8x1.json --mode exact --count 2
+  CHECKS "options.mode == exact" "stats.tree.resolved == true" "samples.0.outcome == action")
+cli_json_test(NAME cli:sample:rejection ARGS sample ${_q}/small_2x4x1.json --mode rejection --count 5
+  CHECKS "samples.0.source == rejection" "stats.box_sampler == truncated-coordinates"
+         "stats.safe_fraction type NUMBER")
+cli_json_test(NAME cli:sample:linear_tangent ARGS sample ${_q}/small_2x4x1.json --mode linear --count 3
+  CHECKS "samples.0.model_cost type NUMBER" "samples.0.source == linear"
+         "stats.linear_model == tangent-at-mean")
+cli_json_test(NAME cli:sample:linear_network
+  ARGS sample ${_q}/point_62x8x8x1_linear.json --mode linear --count 3 --projection qp
+  CHECKS "stats.linear_model == network" "options.projection == qp")
+cli_json_test(NAME cli:sample:split_and_estimator
+  ARGS sample ${_q}/small_2x4x4x1.json --split network-order --estimator genz
+  CHECKS "options.estimator == genz" "options.split == network-order" "samples type ARRAY")
+cli_json_test(NAME cli:sample:law_exact_trials
+  ARGS sample ${_q}/point_62x8x8x1_1e-2.json --law exact-trials --count 3
+  CHECKS "options.law == exact-trials" "samples.0.outcome == action")
+cli_json_test(NAME cli:sample:no_safe_action ARGS sample ${_q}/no_safe_action.json --count 4
+  CHECKS "samples.0.outcome == no-safe-action" "stats.tree.root_dead == true")
+cli_json_test(NAME cli:sample:rejection_budget
+  ARGS sample ${_q}/no_safe_action.json --mode rejection --max-proposals 1000
+  CHECKS "samples.0.outcome == budget")
+cli_json_test(NAME cli:sample:fallback
+  ARGS sample ${_q}/no_safe_action.json --mode rejection --time-limit-ms 1
+       --max-proposals 1000000000000
+  CHECKS "samples.0.safe == false" "samples.0.source == fallback")
+cli_json_test(NAME cli:sample:list ARGS sample --list
+  CHECKS "bounders type ARRAY" "estimators contains exact-2d" "modes contains rejection"
+         "splits contains widest-bound" "samplers contains tilting")
+cli_json_test(NAME cli:sample:list_splits ARGS sample --list-splits
+  CHECKS "splits contains network-order")
 
 # --- leaves: 2->4->1 has 11 activation regions in the box; probabilities sum to 1.
-_sample_test(leaves "\"count\": 11.*\"leaves\".*\"cost_lower\".*\"cost_upper\".*\"log_probability\".*\"pattern\": \"[01][01][01][01]\".*\"probability\".*\"probability_sum\": (1\\.0|0\\.99999999|1\\.00000000)"
-             ${_cli} leaves ${_q}/small_2x4x1.json)
-_sample_test(leaves_estimator "\"estimator\": \"genz\".*\"probability_sum\": (1\\.0|0\\.99|1\\.00)"
-             ${_cli} leaves ${_q}/small_2x4x1.json --estimator genz)
+cli_json_test(NAME cli:sample:leaves ARGS leaves ${_q}/small_2x4x1.json
+  CHECKS "count == 11" "leaves length 11" "leaves.0.cost_lower type NUMBER"
+         "leaves.0.cost_upper type NUMBER" "leaves.0.log_probability type NUMBER"
+         "leaves.0.pattern MATCHES ^[01][01][01][01]$" "leaves.0.probability > 0"
+         "probability_sum >= 0.99999999" "probability_sum <= 1.00000001")
+cli_json_test(NAME cli:sample:leaves_estimator ARGS leaves ${_q}/small_2x4x1.json --estimator genz
+  CHECKS "estimator == genz" "probability_sum >= 0.99" "probability_sum < 1.01")
 
 # --- mass: the root interval is [0, 1]; a resolved small tree gives lower = upper.
-_sample_test(mass_root "\"expansions\": 0.*\"safe_mass\": {[^}]*\"lower\": 0\\.0,[^}]*\"upper\": 1\\.0"
-             ${_cli} mass ${_q}/small_2x4x1.json --nodes 0)
-_sample_test(mass "\"refine_status\": \"resolved\".*\"safe_mass\""
-             ${_cli} mass ${_q}/small_2x4x1.json --nodes 1000)
-_sample_test(mass_no_safe "\"no_safe_action\": true" ${_cli} mass ${_q}/no_safe_action.json)
+cli_json_test(NAME cli:sample:mass_root ARGS mass ${_q}/small_2x4x1.json --nodes 0
+  CHECKS "expansions == 0" "safe_mass.lower <= 0" "safe_mass.lower >= 0" "safe_mass.upper >= 1"
+         "safe_mass.upper <= 1")
+cli_json_test(NAME cli:sample:mass ARGS mass ${_q}/small_2x4x1.json --nodes 1000
+  CHECKS "refine_status == resolved" "safe_mass.lower type NUMBER")
+cli_json_test(NAME cli:sample:mass_no_safe ARGS mass ${_q}/no_safe_action.json
+  CHECKS "no_safe_action == true")
 
 # --- bad input: exit 3, the field named.
 file(MAKE_DIRECTORY ${_bad})

@@ -6,9 +6,9 @@
 set(_cli $<TARGET_FILE:constellation>)
 set(_vout ${CMAKE_BINARY_DIR}/verify-ctest)
 
-add_test(NAME cli:verify:mutate_list COMMAND ${_cli} verify --mutate list)
-set_tests_properties(cli:verify:mutate_list PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "^\\[\"child-probability-2pct\",\"ignore-leaf-safe-part\",\"shrink-bounds-1pct\",\"estimator-tail-bias-1pct\",\"thread-dependent-seed\"\\]")
+cli_json_test(NAME cli:verify:mutate_list ARGS verify --mutate list
+  CHECKS ". length 5" "0 == child-probability-2pct" "1 == ignore-leaf-safe-part"
+         "2 == shrink-bounds-1pct" "3 == estimator-tail-bias-1pct" "4 == thread-dependent-seed")
 
 add_test(NAME cli:verify:unknown_mutation COMMAND ${_cli} verify --mutate nope --out ${_vout}/nope)
 set_tests_properties(cli:verify:unknown_mutation PROPERTIES LABELS unit
