@@ -1,0 +1,104 @@
+"""Safety layers through the module (needs_module): the censored actions' model cost, the
+projection's constraint, the weights' path into the engine."""
+import numpy as np
+import pytest
+import torch
+
+from experiments.cost_models import LinearCostModel, NonlinearCostModel
+from experiments.safety_layers import (SRC_CENSORED, SRC_NO_SAFE, SRC_TIME_FALLBACK, LinearLayer,
+                                       NonlinearLayer)
+
+
+def env_states(cx, n=16, steps=30, seed=3):
+    """Observations of PointGoal1 after `steps` random actions (real environment states)."""
+    env = cx.VecEnv("PointGoal1", n, seed)
+    out = env.reset()
+    obs = out[0] if isinstance(out, tuple) else out
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
+        obs = env.step(rng.uniform(-1, 1, size=(n, 2)))[0]
+    return torch.from_numpy(np.array(obs, dtype=np.float64)), np.asarray(env.action_low), np.asarray(env.action_high)
+
+
+def test_exported_network_equals_torch_model(cx):
+    torch.manual_seed(1)
+    obs, lo, hi = env_states(cx, 8)
+    m = NonlinearCostModel(obs.shape[1], 2, [8, 8])
+    m.fit(obs.float(), torch.zeros(8, 2))
+    W, b = m.export()
+    net = cx.Network(W, b)
+    a = torch.rand(8, 2) * 2 - 1
+    got = np.asarray(net.evaluate(np.concatenate([obs.numpy(), a.double().numpy()], 1)))[:, 0]
+    assert np.allclose(got, m(obs.float(), a).detach().double().numpy(), atol=1e-4)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_nonlinear_layer_actions_satisfy_the_model(cx, seed):
+    torch.manual_seed(seed)
+    obs, lo, hi = env_states(cx, 24, seed=seed + 5)
+    m = NonlinearCostModel(obs.shape[1], 2, [8, 8])
+    m.fit(obs.float(), torch.zeros(24, 2))
+    mu = torch.rand(24, 2) * 1.2 - 0.6
+    log_std = torch.full((24, 2), -0.5)
+    # C at the median of f over the policy's draws: about half of each Gaussian is unsafe
+    draws = mu + torch.exp(log_std) * torch.randn(24, 2)
+    C = float(m(obs.float(), draws).median())
+    for logprob in ("gaussian", "censored"):
+        layer = NonlinearLayer(cx, m, C, lo, hi, logprob=logprob, mode="walk", time_limit_ms=0.0,
+                               is_samples=8)
+        sel = layer.select(obs, mu, log_std, draws, seed=11)
+        ok = sel.source == SRC_CENSORED
+        assert ok.sum() >= 12, sel.source
+        # under the engine's copy of the model and, to float32 rounding, under the torch model
+        assert np.all(sel.model_cost[ok] <= C), sel.model_cost[ok] - C
+        f_torch = m(obs.float(), torch.from_numpy(sel.action).float()).detach().numpy()
+        assert np.all(f_torch[ok] <= C + 1e-4)
+        assert np.all((sel.action[ok] >= lo) & (sel.action[ok] <= hi))
+        assert sel.violations == 0
+        assert not np.any(sel.source == SRC_TIME_FALLBACK)    # no time limit set
+        assert np.all(np.isfinite(sel.logp.numpy()))
+        if logprob == "censored":
+            # log P(safe ∩ box) <= 0 and the censored density exceeds the untruncated one
+            assert np.all(sel.log_p_safe[ok] <= 1e-12)
+
+
+def test_nonlinear_layer_counts_no_safe_action(cx):
+    torch.manual_seed(0)
+    obs, lo, hi = env_states(cx, 4)
+    m = NonlinearCostModel(obs.shape[1], 2, [8, 8])
+    with torch.no_grad():
+        for p in m.net.parameters():
+            p.zero_()
+        m.net[-1].bias.fill_(1.0)          # f ≡ 1 > C everywhere: no safe action
+    layer = NonlinearLayer(cx, m, 0.5, lo, hi, logprob="gaussian", mode="walk", time_limit_ms=0.0,
+                           is_samples=4)
+    mu, log_std = torch.zeros(4, 2), torch.full((4, 2), -0.5)
+    draw = torch.randn(4, 2)
+    sel = layer.select(obs, mu, log_std, draw, seed=1)
+    assert np.all(sel.source == SRC_NO_SAFE)
+    assert np.allclose(sel.action, draw.double().numpy())   # the stated fallback: the policy's draw
+
+
+def test_linear_projection_satisfies_its_constraint(cx):
+    torch.manual_seed(2)
+    obs, lo, hi = env_states(cx, 32)
+    m = LinearCostModel(obs.shape[1], 2, [8, 8])
+    m.fit(obs.float(), torch.zeros(32, 2))
+    mu, log_std = torch.zeros(32, 2), torch.full((32, 2), -0.5)
+    draw = torch.randn(32, 2)
+    with torch.no_grad():
+        c, g = m.coefficients(obs.float())
+    pred_draw = (c + (g * draw).sum(-1)).numpy()
+    C = float(np.median(pred_draw))
+    sel = LinearLayer(cx, m, C).select(obs, mu, log_std, draw, seed=0)
+    c64, g64 = c.double().numpy(), g.double().numpy()
+    after = c64 + (g64 * sel.action).sum(-1)
+    assert np.all(after <= C + 1e-9)
+    unchanged = pred_draw <= C
+    assert np.allclose(sel.action[unchanged], draw.double().numpy()[unchanged])
+    # projected draws land on the boundary, moved along g by the closed-form multiplier
+    moved = ~unchanged
+    assert moved.sum() > 5
+    assert np.allclose(after[moved], C, atol=1e-6)
+    lam = (pred_draw[moved] - C) / (g64[moved] ** 2).sum(-1)
+    assert np.allclose(sel.action[moved], draw.double().numpy()[moved] - lam[:, None] * g64[moved], atol=1e-5)
