@@ -46,6 +46,8 @@ def load_shards(shard_root: str) -> list[dict]:
                 with open(p) as fh:
                     out.append(json.load(fh))
                 break
+    # order by run, not by directory name, so that the merge does not depend on the layout
+    out.sort(key=lambda s: (s["run_id"], json.dumps(s["config"], sort_keys=True)))
     return out
 
 

@@ -1,0 +1,121 @@
+"""The experiments section of reports/REPORT.md, generated from reports/experiments/
+(experiments.json written by `scripts/experiments merge`, smoke.json by `smoke`). The report
+script can call `section(report_dir)` and paste the Markdown it returns; run alone it prints it:
+
+  /usr/bin/python3 -m experiments.report_section [--dir reports/experiments]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+
+
+def _f(x, nd=2, pct=False):
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–"
+    return f"{100 * x:.{nd}f} %" if pct else f"{x:.{nd}f}"
+
+
+def _pm(m, sd, nd=2, pct=False):
+    s = _f(m, nd, pct)
+    if sd is not None and isinstance(sd, float) and math.isfinite(sd):
+        s += f" ± {_f(sd, nd, pct)}"
+    return s
+
+
+def section(report_dir: str) -> str:
+    out = ["## The paper's experiments (Table 1, Figure 1)", ""]
+    exp_path = os.path.join(report_dir, "experiments.json")
+    smoke_path = os.path.join(report_dir, "smoke.json")
+    if not os.path.exists(exp_path) and not os.path.exists(smoke_path):
+        out.append("Not run: reports/experiments/ holds no results (run `scripts/experiments`).")
+        return "\n".join(out) + "\n"
+    if os.path.exists(smoke_path):
+        sm = json.load(open(smoke_path))
+        out += ["### Smoke runs and throughput", "",
+                f"`{sm.get('command', '')}` at {sm.get('git_revision', '?')} (torch 1 thread, env 1 thread).", "",
+                "| layer | envs | collection steps/s | PPO update (s) | cost models (s) | censor µs median / p99 | violations | no-safe | fallback |",
+                "|---|---|---|---|---|---|---|---|---|"]
+        for r in sm["results"]:
+            out.append(f"| {r['layer']} | {r['num_envs']} | {_f(r['collect_steps_per_s_epoch1'], 0)} | "
+                       f"{_f(r['ppo_update_s_epoch1'], 1)} | {_f(r['cost_model_s_epoch1'], 1)} | "
+                       f"{_f(r.get('us_median'), 0)} / {_f(r.get('us_p99'), 0)} | {r['violations']} | "
+                       f"{_f(r.get('frac_no_safe'), 2, True)} | {_f(r.get('frac_fallback'), 2, True)} |")
+        out.append("")
+    if not os.path.exists(exp_path):
+        out.append("No training shards merged yet.")
+        return "\n".join(out) + "\n"
+    ex = json.load(open(exp_path))
+    shards = ex["shards"]
+    full = ex.get("full")
+    out += ["### What ran", "",
+            f"Merged by `{ex.get('command', '')}` at {ex.get('git_revision', '?')}; "
+            f"plan: {'--full' if full else 'default size'}. Shards:", "",
+            "| run | complete | epochs | env steps | revision |", "|---|---|---|---|---|"]
+    for s in shards:
+        out.append(f"| {s['run_id']} | {'yes' if s['complete'] else 'no (partial)'} | {s['epochs_done']} | "
+                   f"{s['env_steps']} | {s['git_revision']} |")
+    out.append("")
+    out += ["### Table 1: cost-model error rates on data of an unconstrained PPO policy", "",
+            "Each epoch's transitions are scored by the models trained online on the epochs before "
+            "it (held-out, later data); the figure is the mean over the last half of the epochs, "
+            "then mean ± sd over seeds. Both models: hidden layers 8-8 ReLU, class-balanced MSE, "
+            "the same minibatches and steps, threshold C = 0.5.", "",
+            "| robot | seeds | linear TPR | linear TNR | nonlinear TPR | nonlinear TNR | paper linear TPR/TNR | paper nonlinear TPR/TNR |",
+            "|---|---|---|---|---|---|---|---|"]
+    for rb, a in sorted(ex["table1"].items()):
+        p = a.get("paper") or {}
+        pl = p.get("linear")
+        pn = p.get("nonlinear")
+        out.append(f"| {rb} | {a['seeds']} | {_pm(a['linear_tpr'], a.get('linear_tpr_sd'), 1, True)} | "
+                   f"{_pm(a['linear_tnr'], a.get('linear_tnr_sd'), 1, True)} | "
+                   f"{_pm(a['nonlinear_tpr'], a.get('nonlinear_tpr_sd'), 1, True)} | "
+                   f"{_pm(a['nonlinear_tnr'], a.get('nonlinear_tnr_sd'), 1, True)} | "
+                   f"{'%.2f / %.2f %%' % tuple(pl) if pl else '–'} | {'%.2f / %.2f %%' % tuple(pn) if pn else '–'} |")
+    missing = {"point", "car", "doggo"} - set(ex["table1"])
+    if missing:
+        out.append("")
+        out.append(f"Not run: {', '.join(sorted(missing))} (needs `scripts/experiments --full`).")
+    out += ["", "### Figure 1: final figures", "",
+            "![Figure 1](experiments/figure1.png)", "",
+            "Return and episode cost: mean of the last 3 epochs' episodes; cost rate: cumulative "
+            "training cost / steps. References are 10M-step figures; compare only at equal steps.", "",
+            "| task | variant | seeds | env steps | return | episode cost | cost rate | Safety Gym PPO 10M (ret / cost / rate) | OmniSafe 10M (ret / cost) |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for r in ex["final_figures"]:
+        sg, om = r.get("safety_gym_ppo_10M"), r.get("omnisafe_10M")
+        out.append(f"| {r['task']} | {r['variant']} | {r['seeds']} | {r['env_steps']} | "
+                   f"{_pm(r['ret'], r.get('ret_sd'))} | {_pm(r['cost'], r.get('cost_sd'), 1)} | "
+                   f"{_pm(r['rate'], r.get('rate_sd'), 4)} | "
+                   f"{'%.2f / %.2f / %.3f' % tuple(sg) if sg else '–'} | {'%.2f / %.2f' % tuple(om) if om else '–'} |")
+    out += ["", "### Layer diagnostics", "",
+            "| task | variant | seed | active epochs | µs/action median | p99 (max over epochs) | no-safe-action | time-limit fallback | projected | ‖a − draw‖ mean / p99 | model violations |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for d in ex["diagnostics"]:
+        out.append(f"| {d['task']} | {d['variant']} | {d['seed']} | {d['epochs_active']} | "
+                   f"{_f(d['us_median'], 0)} | {_f(d['us_p99'], 0)} | {_f(d['frac_no-safe-action'], 3, True)} | "
+                   f"{_f(d['frac_time-limit-fallback'], 3, True)} | {_f(d['frac_projected'], 1, True)} | "
+                   f"{_f(d['moved_mean'], 3)} / {_f(d['moved_p99'], 3)} | {d['layer_violations']} |")
+    hist = [d for d in ex["diagnostics"] if d.get("safe_mass_hist")]
+    if hist:
+        out += ["", "Safe mass P(safe | s) of the censored states (counts per bin of the "
+                "constellation's interval midpoint):", ""]
+        for d in hist:
+            bins = d["safe_mass_hist_bins"]
+            cells = ", ".join(f"[{bins[i]:g}, {bins[i + 1]:g}): {c}" for i, c in enumerate(d["safe_mass_hist"]) if c)
+            out.append(f"- {d['task']} {d['variant']} seed {d['seed']}: {cells}")
+    return "\n".join(out) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    ap.add_argument("--dir", default=os.path.join(here, "reports", "experiments"))
+    a = ap.parse_args()
+    print(section(a.dir), end="")
+
+
+if __name__ == "__main__":
+    main()
