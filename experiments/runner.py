@@ -72,9 +72,7 @@ class EnvBatch:
     terminated, truncated, final observations (rows valid where has_final)."""
 
     def __init__(self, cx, task: str, num_envs: int, seed: int, threads: int):
-        self.env = cx.VecEnv(task, num_envs, seed)
-        if hasattr(self.env, "set_num_threads"):
-            self.env.set_num_threads(threads)
+        self.env = cx.VecEnv(task, num_envs, seed, num_threads=threads)
         self.obs_size, self.act_size = int(self.env.obs_size), int(self.env.act_size)
         self.low = np.asarray(self.env.action_low, np.float64)
         self.high = np.asarray(self.env.action_high, np.float64)
@@ -86,15 +84,11 @@ class EnvBatch:
     def step(self, actions: np.ndarray):
         obs, rew, cost, term, trunc, info = self.env.step(np.ascontiguousarray(actions))
         n = obs.shape[0]
-        final = has_final = None
-        if isinstance(info, dict):
-            final = info.get("final_observation")
-            has_final = info.get("has_final_observation", info.get("_final_observation"))
-        if has_final is None:
-            has_final = np.asarray(term, bool) | np.asarray(trunc, bool)
+        final = info["final_observation"]
+        has_final = info["_final_observation"]
         return (np.array(obs, np.float64), np.asarray(rew, np.float64), np.asarray(cost, np.float64),
                 np.asarray(term, bool), np.asarray(trunc, bool),
-                None if final is None else np.asarray(final, np.float64).reshape(n, -1),
+                np.asarray(final, np.float64).reshape(n, -1),
                 np.asarray(has_final, bool))
 
 
