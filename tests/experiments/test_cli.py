@@ -1,0 +1,35 @@
+"""The experiments command line: exit codes and messages for bad input."""
+import os
+import subprocess
+import sys
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+
+
+def cli(*args, **kw):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    return subprocess.run([sys.executable, "-m", "experiments.cli", *args], cwd=ROOT, env=env,
+                          capture_output=True, text=True, **kw)
+
+
+def test_bad_config_file_exits_3_naming_it(tmp_path):
+    p = tmp_path / "c.toml"
+    p.write_text("[ppo]\nclip = -1.0\n")
+    r = cli("run", "--shard-dir", str(tmp_path / "s"), "--config", str(p))
+    assert r.returncode == 3 and "ppo.clip" in r.stderr and str(p) in r.stderr
+
+
+def test_bad_command_line_exits_2():
+    assert cli("run", "--layer", "quadratic", "--shard-dir", "x").returncode == 2
+    assert cli("all", "--shard", "3/2").returncode == 3
+
+
+def test_plan_lists_the_default_size():
+    r = cli("plan")
+    assert r.returncode == 0
+    assert r.stdout.count('"PointGoal1"') == 3
+
+
+def test_unknown_task_exits_3_listing_names(cx, tmp_path):
+    r = cli("run", "--task", "PointGoal9", "--shard-dir", str(tmp_path / "s"))
+    assert r.returncode == 3 and "PointGoal1" in r.stderr, r.stderr
