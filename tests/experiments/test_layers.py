@@ -43,8 +43,8 @@ def test_nonlinear_layer_actions_satisfy_the_model(cx, seed):
     # C at the median of f over the policy's draws: about half of each Gaussian is unsafe
     draws = mu + torch.exp(log_std) * torch.randn(24, 2)
     C = float(m(obs.float(), draws).median())
-    for logprob in ("gaussian", "censored"):
-        layer = NonlinearLayer(cx, m, C, lo, hi, logprob=logprob, mode="walk", time_limit_ms=0.0,
+    for logprob, mode in (("gaussian", "walk"), ("gaussian", "exact"), ("censored", "exact")):
+        layer = NonlinearLayer(cx, m, C, lo, hi, logprob=logprob, mode=mode, time_limit_ms=0.0,
                                is_samples=8)
         sel = layer.select(obs, mu, log_std, draws, seed=11)
         ok = sel.source == SRC_CENSORED
@@ -58,8 +58,12 @@ def test_nonlinear_layer_actions_satisfy_the_model(cx, seed):
         assert not np.any(sel.source == SRC_TIME_FALLBACK)    # no time limit set
         assert np.all(np.isfinite(sel.logp.numpy()))
         if logprob == "censored":
-            # log P(safe ∩ box) <= 0 and the censored density exceeds the untruncated one
+            # exact mode: the interval is tight and log P(safe ∩ box) <= 0
+            assert np.all(sel.safe_mass_hi[ok] - sel.safe_mass_lo[ok] < 1e-6)
             assert np.all(sel.log_p_safe[ok] <= 1e-12)
+            # the censored density is the engine's reported log-density of the exact law
+            eng = sel.extra["engine_log_density"][ok]
+            assert np.allclose(sel.logp.numpy()[ok], eng, atol=1e-3), (sel.logp.numpy()[ok], eng)
 
 
 def test_nonlinear_layer_counts_no_safe_action(cx):
