@@ -9,6 +9,7 @@ endif()
 option(CONSTELLATION_BUILD_TESTS "Build the Catch2 tests" ${PROJECT_IS_TOP_LEVEL})
 option(CONSTELLATION_BUILD_BENCH "Build the Google Benchmark suites" ${PROJECT_IS_TOP_LEVEL})
 option(CONSTELLATION_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+option(CONSTELLATION_BUILD_PYTHON "Build the Python module (pybind11)" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(FeatureSummary)
@@ -29,6 +30,11 @@ if(CONSTELLATION_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# The Python module is a shared object that links the static libraries: compile them as PIC.
+if(CONSTELLATION_BUILD_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
+
 set(CONSTELLATION_WARNINGS -Wall -Wextra -Wpedantic -Wno-maybe-uninitialized)
 
 add_subdirectory(core)
@@ -42,6 +48,12 @@ endif()
 if(CONSTELLATION_BUILD_BENCH)
   find_package(benchmark 1.7 REQUIRED)
   add_subdirectory(bench)
+endif()
+
+# After tests and bench: the module registers its pytest suite and the C++ side of its overhead
+# benchmark.
+if(CONSTELLATION_BUILD_PYTHON)
+  add_subdirectory(python)
 endif()
 
 feature_summary(WHAT ALL)

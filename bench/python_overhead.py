@@ -1,0 +1,98 @@
+#!/usr/bin/python3
+"""The Python layer's overhead on a batched call of 16: constellation.VecEnv.step and
+constellation.censor against the same C++ calls (bench/python_overhead.cpp, Google Benchmark).
+
+Usage (from the repository root, after building build/release):
+    PYTHONPATH=build/release/python /usr/bin/python3 bench/python_overhead.py \
+        [--bench build/release/bench/bench_python_overhead] [--repetitions 7] [--json OUT.json]
+
+Both sides run the same inputs (see python_overhead.cpp). Each side is timed in `repetitions`
+rounds of about 1 s; the medians are compared: overhead = python / C++ − 1 (target <= 10 %).
+Rounds alternate between Python and C++ so that a change in machine load hits both. Speed
+numbers are reported, never asserted.
+"""
+import argparse
+import json
+import math
+import pathlib
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+import constellation
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+BATCH, THREADS = 16, 2
+
+
+def time_calls(call, seconds=1.0):
+    """Mean µs per call over one round of about `seconds`, after a warm-up."""
+    for _ in range(20):
+        call()
+    n, t0 = 0, time.perf_counter()
+    while True:
+        call()
+        n += 1
+        elapsed = time.perf_counter() - t0
+        if elapsed >= seconds:
+            return elapsed / n * 1e6  # µs per call
+
+
+def vec_env_call():
+    env = constellation.VecEnv("PointGoal1", BATCH, 1, num_threads=THREADS)
+    i = np.arange(BATCH, dtype=float)
+    actions = np.stack([np.sin(i), np.cos(i)], axis=1)
+    env.reset()
+    return lambda: env.step(actions)
+
+
+def censor_call():
+    path = REPO / "datasets/queries/point_62x8x8x1_half.json"
+    q = json.loads(path.read_text())
+    net = constellation.Network.load(str(path.parent / q["network"]))
+    states = np.repeat(np.array([q["state"]], dtype=float), BATCH, axis=0)
+    qs = np.arange(BATCH, dtype=float)
+    means = np.stack([0.1 + 0.01 * qs, -0.2 + 0.02 * qs], axis=1)
+    stds = np.full((BATCH, 2), 0.5)
+    limit = float(q["limit"])
+    return lambda: constellation.censor(net, states, means, stds, limit, seed=1, threads=THREADS)
+
+
+def cpp_round(bench, name):
+    out = subprocess.run([str(bench), f"--benchmark_filter=^{name}$", "--benchmark_min_time=1",
+                          "--benchmark_format=json"], capture_output=True, text=True, check=True)
+    (row,) = json.loads(out.stdout)["benchmarks"]
+    assert row["time_unit"] == "us"
+    return row["real_time"]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bench", default=str(REPO / "build/release/bench/bench_python_overhead"))
+    ap.add_argument("--repetitions", type=int, default=7)
+    ap.add_argument("--json", help="write the figures as JSON")
+    a = ap.parse_args()
+    calls = {"vec_env_step/16": vec_env_call(), "censor/16": censor_call()}
+    report = {"batch": BATCH, "threads": THREADS, "repetitions": a.repetitions,
+              "build": constellation.build_info(), "calls": {}}
+    print(f"{'call':<18}{'C++ µs':>10}{'Python µs':>12}{'overhead':>10}   (medians of "
+          f"{a.repetitions} rounds)")
+    for name, call in calls.items():
+        py, cpp = [], []
+        for _ in range(a.repetitions):
+            py.append(time_calls(call))
+            cpp.append(cpp_round(a.bench, name))
+        p, c = statistics.median(py), statistics.median(cpp)
+        overhead = p / c - 1
+        report["calls"][name] = {"cpp_us": cpp, "python_us": py, "cpp_median_us": c,
+                                 "python_median_us": p, "overhead": overhead}
+        print(f"{name:<18}{c:>10.1f}{p:>12.1f}{100 * overhead:>9.1f}%")
+    if a.json:
+        pathlib.Path(a.json).write_text(json.dumps(report, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
