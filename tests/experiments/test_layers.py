@@ -9,15 +9,12 @@ from experiments.safety_layers import (SRC_CENSORED, SRC_NO_SAFE, SRC_TIME_FALLB
                                        NonlinearLayer)
 
 
-def env_states(cx, n=16, steps=30, seed=3):
-    """Observations of PointGoal1 after `steps` random actions (real environment states)."""
-    env = cx.VecEnv("PointGoal1", n, seed)
-    out = env.reset()
-    obs = out[0] if isinstance(out, tuple) else out
-    rng = np.random.default_rng(seed)
-    for _ in range(steps):
-        obs = env.step(rng.uniform(-1, 1, size=(n, 2)))[0]
-    return torch.from_numpy(np.array(obs, dtype=np.float64)), np.asarray(env.action_low), np.asarray(env.action_high)
+def env_states(cx, n=16, seed=3):
+    """States for the layer checks: a fixed random 60-D array in [0, 1] (PointGoal1's
+    observation size; the properties checked hold for any state, so no environment is needed)
+    and Point's action box [-1, 1]^2."""
+    g = torch.Generator().manual_seed(seed)
+    return torch.rand(n, 60, generator=g, dtype=torch.float64), -np.ones(2), np.ones(2)
 
 
 def test_exported_network_equals_torch_model(cx):
