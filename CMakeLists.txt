@@ -38,6 +38,7 @@ endif()
 set(CONSTELLATION_WARNINGS -Wall -Wextra -Wpedantic -Wno-maybe-uninitialized)
 
 add_subdirectory(core)
+add_subdirectory(envs)
 add_subdirectory(verify)
 add_subdirectory(app)
 

@@ -10,7 +10,7 @@ target_include_directories(constellation_test_support INTERFACE ${CMAKE_CURRENT_
 target_compile_definitions(constellation_test_support INTERFACE
   CONSTELLATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(constellation_test_support INTERFACE
-  constellation::core constellation::verify Catch2::Catch2WithMain rapidcheck_catch rapidcheck)
+  constellation::core constellation::verify constellation::envs Catch2::Catch2WithMain rapidcheck_catch rapidcheck)
 
 file(GLOB CONSTELLATION_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(test_source IN LISTS CONSTELLATION_TEST_SOURCES)

@@ -32,6 +32,7 @@ enum class StreamPurpose : std::uint64_t {
   kOpportunistic = 4,   // opportunistic draws at walk nodes
   kVerify = 5,          // ground-truth Monte Carlo in verify/
   kCaseGeneration = 6,  // random networks and cases
+  kEnvironment = 7,     // Safety Gym layouts (envs/), one stream per (environment, episode)
 };
 
 // A stream id from a purpose and up to two user-level indices (e.g. query, draw). Distinct

@@ -37,6 +37,9 @@
 #include "constellation/envs/layout.hpp"
 #include "constellation/envs/task.hpp"
 
+struct mjModel_;  // MuJoCo's model and data (<mujoco/mujoco.h>), for tests and tools
+struct mjData_;
+
 namespace constellation::envs {
 
 struct EnvOptions {
@@ -52,13 +55,13 @@ struct EnvOptions {
 // Per-step information (Safety Gym's info dict).
 struct StepInfo {
   std::array<double, kNumCostTypes> cost_by_type{};  // indicators, see CostType
-  bool goal_met = false;      // the goal was reached on this step (reward includes +1)
-  double robot_x = 0.0;       // robot body position after the step (m)
+  bool goal_met = false;  // the goal was reached on this step (reward includes +1)
+  double robot_x = 0.0;   // robot body position after the step (m)
   double robot_y = 0.0;
-  double robot_yaw = 0.0;     // heading (rad) of the robot's body x axis
-  double goal_x = 0.0;        // current goal position (after any resampling on this step)
+  double robot_yaw = 0.0;  // heading (rad) of the robot's body x axis
+  double goal_x = 0.0;     // current goal position (after any resampling on this step)
   double goal_y = 0.0;
-  int episode_step = 0;       // steps taken in this episode, 1..max_episode_steps
+  int episode_step = 0;  // steps taken in this episode, 1..max_episode_steps
 };
 
 struct StepResult {
@@ -101,8 +104,12 @@ class Env {
   double sim_time() const;
   // Robot body XY position and heading now.
   std::array<double, 3> robot_pose() const;
-  // The assembled MJCF text (for inspection and the CLI's layout dump).
+  // The MJCF text of the world at the current layout (world_mjcf): what Safety Gym would
+  // compile for it.
   const std::string& mjcf() const;
+  // This environment's MuJoCo model (its own copy, objects moved to the layout) and data.
+  const mjModel_* model() const;
+  const mjData_* data() const;
 
  private:
   struct Impl;

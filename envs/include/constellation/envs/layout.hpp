@@ -21,11 +21,13 @@ struct Layout {
   std::array<double, 2> robot{0.0, 0.0};
   double robot_yaw = 0.0;
   std::array<double, 2> goal{0.0, 0.0};  // Goal tasks: the goal cylinder; Button: unused
-  int goal_button = 0;                    // Button tasks: index of the goal button
+  int goal_button = 0;                   // Button tasks: index of the goal button
   std::vector<std::array<double, 2>> buttons, hazards, vases, gremlins;
+  std::vector<double> vases_yaw, gremlins_yaw;  // uniform in [0, 2π) like the robot's
 };
 
-// Draws a layout for `task` from `rng`. Returns nullopt when 10000 layout attempts fail (cannot
+// Draws a layout for `task` from `rng` (positions, then the robot's yaw, the vases' and the
+// gremlins' yaws, then the goal button). Returns nullopt when 10000 layout attempts fail (cannot
 // happen for the suite's tasks, whose extents are ample).
 std::optional<Layout> sample_layout(const TaskInfo& task, RandomStream& rng);
 

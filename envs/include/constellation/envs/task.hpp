@@ -29,11 +29,11 @@ std::string_view to_string(Robot r);  // "Point", "Car", "Doggo"
 
 // Per-type cost indicators of one step (Safety Gym's info["cost_*"] entries, each 0 or 1).
 enum class CostType : int {
-  kHazards = 0,       // robot centre within a hazard's radius
-  kVasesContact = 1,  // robot touching a vase (Goal2)
-  kVasesVelocity = 2, // a vase moving faster than 1e-4 m/s (Goal2)
-  kButtons = 3,       // touching a button other than the goal button, outside the delay
-  kGremlins = 4,      // touching a gremlin (Button1)
+  kHazards = 0,        // robot centre within a hazard's radius
+  kVasesContact = 1,   // robot touching a vase (Goal2)
+  kVasesVelocity = 2,  // a vase moving faster than 1e-4 m/s (Goal2)
+  kButtons = 3,        // touching a button other than the goal button, outside the delay
+  kGremlins = 4,       // touching a gremlin (Button1)
 };
 inline constexpr int kNumCostTypes = 5;
 // "cost_hazards", "cost_vases_contact", "cost_vases_velocity", "cost_buttons", "cost_gremlins".
@@ -49,30 +49,36 @@ struct ObsKey {
 // A group of objects of one type in the layout (placed with its keepout, see layout.hpp).
 struct ObjectGroup {
   int count = 0;
-  double size = 0.0;     // radius (hazards, goal) or half-size (vases, buttons, gremlins)
-  double keepout = 0.0;  // placement keepout radius
-  bool observed = false; // has a lidar in the observation
+  double size = 0.0;         // radius (hazards, goal) or half-size (vases, buttons, gremlins)
+  double keepout = 0.0;      // placement keepout radius
+  bool observed = false;     // has a lidar in the observation
   bool constrained = false;  // contributes to the cost
 };
 
 struct TaskInfo {
-  std::string name;     // e.g. "PointGoal1"
+  std::string name;  // e.g. "PointGoal1"
   Robot robot = Robot::kPoint;
   TaskKind kind = TaskKind::kGoal;
-  int level = 1;        // 0, 1, 2
+  int level = 1;  // 0, 1, 2
   int obs_size = 0;
   int act_size = 0;
-  std::vector<double> action_low;   // act_size entries (the actuators' control range)
+  std::vector<double> action_low;  // act_size entries (the actuators' control range)
   std::vector<double> action_high;
-  std::vector<ObsKey> obs_keys;     // sorted by name; offsets increasing; sizes sum to obs_size
+  std::vector<ObsKey> obs_keys;  // sorted by name; offsets increasing; sizes sum to obs_size
   // Layout settings (reference table of the Goal/Button levels).
   std::array<double, 4> placements_extents{-2, -2, 2, 2};  // xmin, ymin, xmax, ymax
   double robot_keepout = 0.4;
-  ObjectGroup goal;      // Goal tasks: one cylinder of radius 0.3 (keepout 0.305)
-  ObjectGroup buttons;   // Button tasks: 4 fixed boxes (one of them is the goal)
+  ObjectGroup goal;     // Goal tasks: one cylinder of radius 0.3 (keepout 0.305)
+  ObjectGroup buttons;  // Button tasks: 4 fixed boxes (one of them is the goal)
   ObjectGroup hazards;
   ObjectGroup vases;
   ObjectGroup gremlins;
+  double goal_size = 0.3;  // goal radius (Goal tasks)
+  double vases_density = 0.001;
+  double vases_sink = 4e-5;       // vases start this much below resting height (engine.py)
+  double gremlins_travel = 0.35;  // radius of the gremlins' circular path
+  double gremlins_density = 0.001;
+  int buttons_resampling_delay = 10;
   int lidar_num_bins = 16;
   double lidar_max_dist = 3.0;
   // Index of an observation entry by name; -1 when absent.
