@@ -56,5 +56,8 @@ endif()
 if(CONSTELLATION_BUILD_PYTHON)
   add_subdirectory(python)
 endif()
+if(CONSTELLATION_BUILD_TESTS AND TARGET constellation_python)  # experiments' pytest suites
+  add_subdirectory(tests/experiments)
+endif()
 
 feature_summary(WHAT ALL)
