@@ -214,7 +214,7 @@ class Trainer:
     def run_epoch(self) -> dict:
         e, cfg = self.epoch, self.cfg
         r, p = cfg["run"], cfg["ppo"]
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         roll, diag = self.collect(e)
         t1 = time.perf_counter()
         m = {"epoch": e}
@@ -245,7 +245,7 @@ class Trainer:
             self.layer.refresh()
         t3 = time.perf_counter()
         n_steps = r["num_envs"] * r["steps_per_env"]
-        m.update({"time_collect_s": t1 - t0, "time_ppo_s": t2 - t1, "time_cost_model_s": t3 - t2,
+        m.update({"cpu_s": time.process_time() - c0, "time_collect_s": t1 - t0, "time_ppo_s": t2 - t1, "time_cost_model_s": t3 - t2,
                   "steps_per_s_collect": n_steps / (t1 - t0), "steps_per_s_total": n_steps / (t3 - t0)})
         return m
 

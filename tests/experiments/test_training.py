@@ -14,7 +14,7 @@ from experiments.config import load_config
 from experiments.runner import Trainer
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-TIMING = ("time_collect_s", "time_ppo_s", "time_cost_model_s", "steps_per_s_collect",
+TIMING = ("cpu_s", "time_collect_s", "time_ppo_s", "time_cost_model_s", "steps_per_s_collect",
           "steps_per_s_total", "us_median", "us_p99", "us_max")
 
 
