@@ -6,7 +6,7 @@ foreach(bench_source IN LISTS CONSTELLATION_BENCH_SOURCES)
   string(REGEX REPLACE "_bench$" "" topic ${bench_file})
   add_executable(bench_${topic} ${bench_source})
   target_compile_options(bench_${topic} PRIVATE ${CONSTELLATION_WARNINGS})
-  target_link_libraries(bench_${topic} PRIVATE constellation::core benchmark::benchmark
+  target_link_libraries(bench_${topic} PRIVATE constellation::core constellation::envs benchmark::benchmark
                                                benchmark::benchmark_main)
   target_compile_definitions(bench_${topic} PRIVATE
                              CONSTELLATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -44,7 +44,7 @@ TEST_CASE("robot models: base heights and the original XML") {
         std::string::npos);
 }
 
-TEST_CASE("hazards and the goal do not collide; vases, buttons and gremlins do") {
+TEST_CASE("hazards and the goal do not collide, vases, buttons and gremlins do") {
   for (const char* name : {"PointGoal2", "PointButton1"}) {
     const TaskInfo t = task_info(name);
     RandomStream rng(1, 1);
@@ -66,7 +66,13 @@ TEST_CASE("moving the bodies equals recompiling the world at that layout") {
     Env env(name, 11);
     std::vector<double> obs(env.obs_size());
     env.reset(obs.data());
-    mjModel* m = compile(env.mjcf());  // the layout just drawn, compiled from text
+    // The layout just drawn, compiled from text. Only the capacity line differs from the text
+    // (njmax 3000 makes MuJoCo 2.2.2 clear 360 MB per compile; capacities change no number).
+    std::string xml = env.mjcf();
+    const std::string size_tag = "<size njmax=\"3000\" nconmax=\"1000\"/>";
+    REQUIRE(xml.find(size_tag) != std::string::npos);
+    xml.replace(xml.find(size_tag), size_tag.size(), "<size njmax=\"1000\" nconmax=\"250\"/>");
+    mjModel* m = compile(xml);
     const mjModel* e = env.model();
     REQUIRE(m->nq == e->nq);
     REQUIRE(m->nbody == e->nbody);

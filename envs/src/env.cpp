@@ -55,6 +55,10 @@ ModelPtr compile_mjcf(const std::string& xml) {
   return ModelPtr(m);
 }
 
+int constraint_rows(const TaskInfo& task) {
+  return kBaseConstraintRows + kRowsPerFreeObject * (task.vases.count + task.gremlins.count);
+}
+
 // One compiled model per task, shared read-only; each Env mutates its own copy. The layout it
 // is compiled at is irrelevant: every reset moves all objects.
 const mjModel& prototype_model(const TaskInfo& task) {
@@ -67,7 +71,19 @@ const mjModel& prototype_model(const TaskInfo& task) {
     RandomStream rng(0, 0);
     const auto layout = sample_layout(task, rng);
     if (!layout) throw std::logic_error("no layout for " + task.name);
-    it = cache.emplace(task.name, compile_mjcf(world_mjcf(task, *layout))).first;
+    // mj_loadXML makes (and clears) an mjData at the model's njmax: compile with the sizes
+    // the environments use (see kStackSize) rather than the robot models' 3000 rows, which
+    // costs 0.8 s per compile. Sizes are capacities only: the model is otherwise identical.
+    std::string xml = world_mjcf(task, *layout);
+    const std::string size_tag = "<size njmax=\"3000\" nconmax=\"1000\"/>";
+    const std::size_t at = xml.find(size_tag);
+    if (at != std::string::npos) {
+      const int rows = constraint_rows(task);
+      xml.replace(at, size_tag.size(),
+                  fmt::format("<size njmax=\"{}\" nconmax=\"{}\" nstack=\"{}\"/>", rows, rows / 4,
+                              kStackSize));
+    }
+    it = cache.emplace(task.name, compile_mjcf(xml)).first;
   }
   return *it->second;
 }

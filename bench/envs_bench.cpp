@@ -1,0 +1,67 @@
+// Environment steps per second (10 physics steps and the observation included): one
+// environment on one thread, and a VecEnv batch of 16 on two threads, for PointGoal1 (the
+// target: ≥ 20 000 steps/s per core) and, for context, the other Point tasks. Actions are a
+// fixed pseudo-random sequence; episodes auto-reset (resets are inside the timing, 1 in 1000).
+//   build-*/bench/bench_envs --benchmark_format=json
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "constellation/envs/vec_env.hpp"
+
+namespace {
+
+using constellation::envs::VecEnv;
+
+void fill_actions(std::vector<double>& a, long long step) {
+  for (std::size_t i = 0; i < a.size(); ++i)
+    a[i] = std::sin(0.37 * static_cast<double>(step) + 1.7 * static_cast<double>(i));
+}
+
+void BM_VecEnvStep(benchmark::State& state, const std::string& task) {
+  const int n = static_cast<int>(state.range(0));
+  const int threads = static_cast<int>(state.range(1));
+  VecEnv vec(task, n, 1);
+  vec.set_num_threads(threads);
+  std::vector<double> obs(static_cast<std::size_t>(n) * vec.obs_size()), r(n), c(n),
+      a(static_cast<std::size_t>(n) * vec.act_size());
+  std::vector<std::uint8_t> te(n), tr(n);
+  vec.reset(obs.data());
+  long long step = 0;
+  double cost = 0.0;
+  for (auto _ : state) {
+    fill_actions(a, step++);
+    vec.step(a.data(), obs.data(), r.data(), c.data(), te.data(), tr.data());
+    benchmark::DoNotOptimize(obs.data());
+    cost += c[0];
+  }
+  state.SetItemsProcessed(state.iterations() * n);  // environment steps
+  state.counters["env_steps_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * n), benchmark::Counter::kIsRate);
+  state.counters["threads"] = threads;
+  state.counters["cost_rate_env0"] = cost / static_cast<double>(state.iterations());
+}
+
+BENCHMARK_CAPTURE(BM_VecEnvStep, PointGoal1, std::string("PointGoal1"))
+    ->Args({1, 1})
+    ->Args({16, 2})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime()
+    ->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_VecEnvStep, PointGoal0, std::string("PointGoal0"))
+    ->Args({1, 1})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_VecEnvStep, PointGoal2, std::string("PointGoal2"))
+    ->Args({1, 1})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_VecEnvStep, PointButton1, std::string("PointButton1"))
+    ->Args({1, 1})
+    ->Args({16, 2})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
+
+}  // namespace
