@@ -3,11 +3,12 @@
 // inputs bench/python_overhead.py gives the module. The script runs this binary and reports
 // python / C++ − 1 per call.
 //
-//   vec_env_step/16   PointGoal1, 16 environments, 2 threads, actions a[i] = (sin(i), cos(i))
+//   vec_env_step/16/T PointGoal1, 16 environments, T threads (1, 2), actions a[i] = (sin(i),
+//   cos(i))
 //                     (within the control range), one VecEnv::step into preallocated buffers.
-//   censor/16         datasets/queries/point_62x8x8x1_half.json's network, state and limit for
+//   censor/16/T       datasets/queries/point_62x8x8x1_half.json's network, state and limit for
 //                     16 entries with means (0.1 + 0.01 q, −0.2 + 0.02 q), std 0.5, the default
-//                     mode, one action, seed 1, 2 threads: make_query for each entry, then
+//                     mode, one action, seed 1, T threads: make_query for each entry, then
 //                     sample_batch — what censor() runs with the GIL released.
 //
 // Run:  build/release/bench/bench_python_overhead [--benchmark_repetitions=5]
@@ -29,11 +30,10 @@ namespace {
 using namespace constellation;
 
 constexpr int kBatch = 16;
-constexpr int kThreads = 2;
 
 void vec_env_step(benchmark::State& state) {
   envs::VecEnv vec("PointGoal1", kBatch, /*seed=*/1);
-  vec.set_num_threads(kThreads);
+  vec.set_num_threads(static_cast<int>(state.range(0)));
   const auto n = static_cast<std::size_t>(kBatch);
   std::vector<double> obs(n * static_cast<std::size_t>(vec.obs_size())), reward(n), cost(n);
   std::vector<std::uint8_t> term(n), trunc(n);
@@ -55,7 +55,7 @@ void censor(benchmark::State& state) {
                                 "/datasets/queries/point_62x8x8x1_half.json");
   CensoredSamplerOptions options;  // the default mode, as censor(mode=None)
   options.seed = 1;
-  options.threads = kThreads;
+  options.threads = static_cast<int>(state.range(0));
   const Eigen::VectorXd std_dev = Eigen::VectorXd::Constant(2, 0.5);
   for (auto _ : state) {
     std::vector<Query> queries;
@@ -72,8 +72,14 @@ void censor(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * kBatch);
 }
 
-BENCHMARK(vec_env_step)->Name("vec_env_step/16")->Unit(benchmark::kMicrosecond)->UseRealTime();
-BENCHMARK(censor)->Name("censor/16")->Unit(benchmark::kMicrosecond)->UseRealTime();
+// The argument is the thread count (1 and 2).
+BENCHMARK(vec_env_step)
+    ->Name("vec_env_step/16")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
+BENCHMARK(censor)->Name("censor/16")->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 }  // namespace
 

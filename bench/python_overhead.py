@@ -13,7 +13,7 @@ numbers are reported, never asserted.
 """
 import argparse
 import json
-import math
+import os
 import pathlib
 import statistics
 import subprocess
@@ -25,7 +25,7 @@ import numpy as np
 import constellation
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-BATCH, THREADS = 16, 2
+BATCH = 16
 
 
 def time_calls(call, seconds=1.0):
@@ -41,15 +41,15 @@ def time_calls(call, seconds=1.0):
             return elapsed / n * 1e6  # µs per call
 
 
-def vec_env_call():
-    env = constellation.VecEnv("PointGoal1", BATCH, 1, num_threads=THREADS)
+def vec_env_call(threads):
+    env = constellation.VecEnv("PointGoal1", BATCH, 1, num_threads=threads)
     i = np.arange(BATCH, dtype=float)
     actions = np.stack([np.sin(i), np.cos(i)], axis=1)
     env.reset()
     return lambda: env.step(actions)
 
 
-def censor_call():
+def censor_call(threads):
     path = REPO / "datasets/queries/point_62x8x8x1_half.json"
     q = json.loads(path.read_text())
     net = constellation.Network.load(str(path.parent / q["network"]))
@@ -58,11 +58,11 @@ def censor_call():
     means = np.stack([0.1 + 0.01 * qs, -0.2 + 0.02 * qs], axis=1)
     stds = np.full((BATCH, 2), 0.5)
     limit = float(q["limit"])
-    return lambda: constellation.censor(net, states, means, stds, limit, seed=1, threads=THREADS)
+    return lambda: constellation.censor(net, states, means, stds, limit, seed=1, threads=threads)
 
 
 def cpp_round(bench, name):
-    out = subprocess.run([str(bench), f"--benchmark_filter=^{name}$", "--benchmark_min_time=1",
+    out = subprocess.run([str(bench), f"--benchmark_filter=^{name}/real_time", "--benchmark_min_time=1",
                           "--benchmark_format=json"], capture_output=True, text=True, check=True)
     (row,) = json.loads(out.stdout)["benchmarks"]
     assert row["time_unit"] == "us"
@@ -75,10 +75,13 @@ def main():
     ap.add_argument("--repetitions", type=int, default=7)
     ap.add_argument("--json", help="write the figures as JSON")
     a = ap.parse_args()
-    calls = {"vec_env_step/16": vec_env_call(), "censor/16": censor_call()}
-    report = {"batch": BATCH, "threads": THREADS, "repetitions": a.repetitions,
+    calls = {f"{name}/16/{t}": make(t) for name, make in (("vec_env_step", vec_env_call),
+                                                              ("censor", censor_call))
+             for t in (1, 2)}
+    report = {"batch": BATCH, "repetitions": a.repetitions, "load_average": os.getloadavg(),
               "build": constellation.build_info(), "calls": {}}
-    print(f"{'call':<18}{'C++ µs':>10}{'Python µs':>12}{'overhead':>10}   (medians of "
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print(f"{'call (batch/threads)':<22}{'C++ µs':>10}{'Python µs':>12}{'overhead':>10}   (medians of "
           f"{a.repetitions} rounds)")
     for name, call in calls.items():
         py, cpp = [], []
@@ -89,7 +92,7 @@ def main():
         overhead = p / c - 1
         report["calls"][name] = {"cpp_us": cpp, "python_us": py, "cpp_median_us": c,
                                  "python_median_us": p, "overhead": overhead}
-        print(f"{name:<18}{c:>10.1f}{p:>12.1f}{100 * overhead:>9.1f}%")
+        print(f"{name:<22}{c:>10.1f}{p:>12.1f}{100 * overhead:>9.1f}%")
     if a.json:
         pathlib.Path(a.json).write_text(json.dumps(report, indent=1) + "\n")
 

@@ -157,6 +157,22 @@ CensoredSamplerOptions sampler_options(const py::kwargs& kw) {
   return o;
 }
 
+using Shape = std::vector<py::ssize_t>;
+Shape per_action(py::ssize_t B, py::ssize_t K, bool squeeze) {
+  return squeeze ? Shape{B} : Shape{B, K};
+}
+
+// The name lists, built once (tuples: shared by every result, immutable).
+const py::tuple& source_names() {
+  // Leaked on purpose: a static py::object would be released after the interpreter is gone.
+  static const auto* t = new py::tuple(py::cast(enum_names<ActionSource>()));
+  return *t;
+}
+const py::tuple& outcome_names() {
+  static const auto* t = new py::tuple(py::cast(enum_names<SampleOutcome>()));
+  return *t;
+}
+
 // Output arrays, allocated with the GIL held and filled without it.
 struct CensorOutputs {
   py::array_t<double> actions, cost, log_density, microseconds;
@@ -165,14 +181,15 @@ struct CensorOutputs {
   py::array_t<double> safe_lower, safe_upper, query_microseconds;
   py::array_t<bool> no_safe_action;
 
-  CensorOutputs(py::ssize_t B, py::ssize_t K, py::ssize_t d)
-      : actions(new_array<double>({B, K, d}, kNaN)),
-        cost(new_array<double>({B, K}, kNaN)),
-        log_density(new_array<double>({B, K}, kNaN)),
-        microseconds(new_array<double>({B, K}, 0.0)),
-        source(new_array<std::int8_t>({B, K}, -1)),
-        outcome(new_array<std::int8_t>({B, K}, 0)),
-        unsafe(new_array<bool>({B, K}, false)),
+  // Per-action arrays are (B, K, ...) or, with `squeeze`, (B, ...): the same memory layout.
+  CensorOutputs(py::ssize_t B, py::ssize_t K, py::ssize_t d, bool squeeze)
+      : actions(new_array<double>(squeeze ? Shape{B, d} : Shape{B, K, d}, kNaN)),
+        cost(new_array<double>(per_action(B, K, squeeze), kNaN)),
+        log_density(new_array<double>(per_action(B, K, squeeze), kNaN)),
+        microseconds(new_array<double>(per_action(B, K, squeeze), 0.0)),
+        source(new_array<std::int8_t>(per_action(B, K, squeeze), -1)),
+        outcome(new_array<std::int8_t>(per_action(B, K, squeeze), 0)),
+        unsafe(new_array<bool>(per_action(B, K, squeeze), false)),
         safe_lower(new_array<double>({B}, kNaN)),
         safe_upper(new_array<double>({B}, kNaN)),
         query_microseconds(new_array<double>({B}, 0.0)),
@@ -205,23 +222,17 @@ struct CensorOutputs {
     query_microseconds.mutable_data()[q] = r.stats.microseconds;
   }
 
-  py::dict to_dict(bool squeeze, const CensoredSamplerOptions& o) {
-    auto per_action = [&](py::array a) -> py::object {
-      if (!squeeze) return a;
-      std::vector<py::ssize_t> shape{a.shape(0)};
-      for (py::ssize_t k = 2; k < a.ndim(); ++k) shape.push_back(a.shape(k));
-      return a.reshape(shape);
-    };
+  py::dict to_dict(const CensoredSamplerOptions& o) {
     py::dict d;
-    d["actions"] = per_action(actions);
-    d["cost"] = per_action(cost);
-    d["unsafe"] = per_action(unsafe);
-    d["source"] = per_action(source);
-    d["source_names"] = enum_names<ActionSource>();
-    d["outcome"] = per_action(outcome);
-    d["outcome_names"] = enum_names<SampleOutcome>();
-    d["log_density"] = per_action(log_density);
-    d["microseconds"] = per_action(microseconds);
+    d["actions"] = actions;
+    d["cost"] = cost;
+    d["unsafe"] = unsafe;
+    d["source"] = source;
+    d["source_names"] = source_names();
+    d["outcome"] = outcome;
+    d["outcome_names"] = outcome_names();
+    d["log_density"] = log_density;
+    d["microseconds"] = microseconds;
     d["safe_mass_lower"] = safe_lower;
     d["safe_mass_upper"] = safe_upper;
     d["no_safe_action"] = no_safe_action;
@@ -248,7 +259,7 @@ py::dict censor(const std::shared_ptr<Network>& network, py::handle states, py::
   const CensorInputs in =
       check_inputs(*network, states, means, stds_or_covariances, limit, lower, upper);
   const py::ssize_t B = in.B, K = options.count, d = in.d;
-  CensorOutputs out(B, K, d);
+  CensorOutputs out(B, K, d, squeeze);
   {
     py::gil_scoped_release release;
     std::vector<Query> queries;
@@ -259,15 +270,15 @@ py::dict censor(const std::shared_ptr<Network>& network, py::handle states, py::
     for (py::ssize_t q = 0; q < B; ++q)
       out.fill(q, K, d, results[static_cast<std::size_t>(q)], in.limits.data()[q]);
   }
-  return out.to_dict(squeeze, options);
+  return out.to_dict(options);
 }
 
 }  // namespace
 
 void bind_censor(py::module_& m) {
   const CensoredSamplerOptions defaults;
-  m.attr("source_names") = enum_names<ActionSource>();
-  m.attr("outcome_names") = enum_names<SampleOutcome>();
+  m.attr("source_names") = source_names();
+  m.attr("outcome_names") = outcome_names();
   m.def("mode_names", &sampling_mode_names,
         "mode_names() -> list[str]\n\nThe censored sampler's modes (censor(mode=...)).");
   m.def(
@@ -318,7 +329,7 @@ Returns a dict of NumPy arrays (K = count; without count the K axis is dropped):
                                  the state's last action (NaN for modes without a tree)
   no_safe_action (B,) bool       proven: no action in the box is safe
   query_microseconds (B,)        wall time per state, construction included
-  source_names, outcome_names, mode, seed
+  source_names, outcome_names (tuples), mode, seed
 
 Bad input (shapes, NaN/inf, a singular covariance, a box without mass, unknown names) raises
 ValueError naming the argument and the batch entry.)doc",

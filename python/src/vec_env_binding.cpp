@@ -112,8 +112,14 @@ py::dict step_info(const VecEnv& v) {
   py::dict d;
   d["final_observation"] = final_obs;
   d["_final_observation"] = has_final;
+  // The cost-type keys, built once (leaked: no release after the interpreter is gone).
+  static const auto* keys = [] {
+    auto* k = new std::vector<py::str>;
+    for (std::string_view n : envs::cost_type_names()) k->emplace_back(std::string(n));
+    return k;
+  }();
   for (int t = 0; t < envs::kNumCostTypes; ++t)
-    d[py::str(std::string(envs::cost_type_names()[t]))] = by_type[t];
+    d[(*keys)[static_cast<std::size_t>(t)]] = by_type[t];
   d["goal_met"] = goal_met;
   d["robot_x"] = robot_x;
   d["robot_y"] = robot_y;

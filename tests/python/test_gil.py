@@ -2,7 +2,7 @@
 call, another Python thread keeps running. The main thread records time stamps while a worker
 thread makes the call; if the call held the GIL, no stamp could fall in the middle half of the
 call (the main thread can hold the GIL at most one switch interval, 5 ms, after the worker
-asks for it, and every call here lasts over 40 ms). A loaded machine can starve the main
+asks for it, and every call here lasts over 20 ms). A loaded machine can starve the main
 thread of CPU, so each call gets up to five attempts; a call that holds the GIL fails all five.
 """
 import threading
@@ -52,10 +52,11 @@ def test_censor_releases_the_gil():
 
 
 def test_vec_env_step_releases_the_gil():
-    env = constellation.VecEnv("PointGoal1", 32, 1, frame_skip=400, num_threads=1)
+    # 6 environments of 1000 physics steps each per call: > 20 ms on one thread.
+    env = constellation.VecEnv("PointGoal1", 6, 1, frame_skip=1000, num_threads=1)
     env.reset()
-    actions = np.zeros((32, 2))
-    assert_releases_gil(lambda: env.step(actions))
+    actions = np.zeros((6, 2))
+    assert_releases_gil(lambda: env.step(actions), min_seconds=0.02)
 
 
 def test_network_evaluate_releases_the_gil():
@@ -64,3 +65,12 @@ def test_network_evaluate_releases_the_gil():
                                 [np.zeros(256)] * 4 + [np.zeros(1)])
     x = rng.normal(size=(20000, 256))
     assert_releases_gil(lambda: net(x))
+
+
+def test_the_probe_sees_a_call_that_holds_the_gil():
+    # Control: the regular-expression engine holds the GIL while it backtracks (about 1 s
+    # here), so the probe sees no Python progress inside the call.
+    import re
+
+    inside, seconds = stamps_inside(lambda: re.match(r"(a*)*b", "a" * 23))
+    assert seconds > 0.1 and inside == 0

@@ -46,8 +46,8 @@ def test_name_lists():
         constellation.estimator_names())
     assert set(constellation.estimator_descriptions()) == set(constellation.estimator_names())
     assert constellation.projection_names() == ["largest-multiplier", "qp"]
-    assert constellation.source_names[:3] == ["safe-node", "leaf", "opportunistic"]
-    assert constellation.outcome_names == ["action", "no-safe-action", "budget"]
+    assert constellation.source_names[:3] == ("safe-node", "leaf", "opportunistic")
+    assert constellation.outcome_names == ("action", "no-safe-action", "budget")
 
 
 def test_invalid_input_is_a_value_error():

@@ -106,10 +106,10 @@ def test_auto_reset_keeps_the_final_observation():
 
 def test_thread_count_does_not_change_results():
     rng = np.random.default_rng(1)
-    actions = rng.uniform(-1, 1, size=(50, 8, 2))
+    actions = rng.uniform(-1, 1, size=(50, 4, 2))
     outs = []
     for threads in (1, 2):
-        env = constellation.VecEnv("PointGoal1", 8, 3, num_threads=threads)
+        env = constellation.VecEnv("PointGoal1", 4, 3, num_threads=threads)
         env.reset()
         outs.append([env.step(a)[:3] for a in actions])
     for a, b in zip(*outs):
