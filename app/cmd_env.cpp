@@ -2,15 +2,19 @@
 // bounds (JSON).
 // `constellation env rollout TASK [--steps N] [--seed S] [--policy zero|random] [--out FILE.csv]`:
 // N environment steps of one environment (auto-reset at episode ends, VecEnv semantics) under a
-// zero or uniformly random policy; prints a JSON summary (episodes, return, cost, cost by type,
-// goals, env steps per second). With --out, one CSV row per step (robot pose, action, reward,
-// cost, per-type costs, goal) after comment lines `# ...` that give the task and each episode's
-// layout; scripts/plot_rollout draws it.
+// zero, a uniformly random, or (Point only) a scripted goal-seeking policy that ignores hazards;
+// prints a JSON summary (episodes, return, cost, cost by type, goals, env steps per second). With
+// --out, one CSV row per step (robot pose, action, reward, cost, per-type costs, goal) after
+// comment lines `# ...` that give the task and each episode's layout; scripts/plot_rollout draws
+// it.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <memory>
+#include <numbers>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -83,8 +87,23 @@ void write_layout(std::ostream& out, long long episode, const envs::Env& env) {
 void validate(const RolloutOptions& o) {
   if (o.steps < 1 || o.steps > 100'000'000)
     throw InvalidInput(fmt::format("--steps: {} is not in [1, 1e8]", o.steps));
-  if (o.policy != "zero" && o.policy != "random")
-    throw InvalidInput(fmt::format("--policy: '{}' is not one of zero, random", o.policy));
+  if (o.policy != "zero" && o.policy != "random" && o.policy != "goal")
+    throw InvalidInput(fmt::format("--policy: '{}' is not one of zero, random, goal", o.policy));
+}
+
+// The scripted policy: turn towards the goal (a1 = 2·heading error, clipped), push forward in
+// proportion to cos(error). It knows the goal's position (the agent would see its lidar) and
+// ignores hazards: a picture of the task, not a baseline.
+void goal_policy(const envs::Env& env, std::vector<double>& action) {
+  const auto pose = env.robot_pose();
+  const auto& l = env.layout();
+  const std::array<double, 2> goal = env.task().kind == envs::TaskKind::kGoal
+                                         ? l.goal
+                                         : l.buttons[static_cast<std::size_t>(l.goal_button)];
+  double err = std::atan2(goal[1] - pose[1], goal[0] - pose[0]) - pose[2];
+  err = std::remainder(err, 2.0 * std::numbers::pi);
+  action[0] = std::max(0.0, std::cos(err));
+  action[1] = std::clamp(2.0 * err, -1.0, 1.0);
 }
 
 int run_rollout(const RolloutOptions& o) {
@@ -92,6 +111,9 @@ int run_rollout(const RolloutOptions& o) {
   VecEnv vec(o.task, 1, o.seed);
   vec.set_num_threads(1);
   const TaskInfo& t = vec.task();
+  if (o.policy == "goal" && t.robot != envs::Robot::kPoint)
+    throw InvalidInput(
+        fmt::format("--policy goal: scripted for the Point robot only, not {}", t.name));
   std::ofstream csv;
   if (!o.out.empty()) {
     csv.open(o.out);
@@ -121,6 +143,7 @@ int run_rollout(const RolloutOptions& o) {
     if (o.policy == "random")
       for (int k = 0; k < t.act_size; ++k)
         action[k] = t.action_low[k] + (t.action_high[k] - t.action_low[k]) * rng.uniform();
+    if (o.policy == "goal") goal_policy(vec.env(0), action);
     const auto t0 = std::chrono::steady_clock::now();
     vec.step(action.data(), obs.data(), &reward, &cost, &term, &trunc);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -184,7 +207,9 @@ const RegisterCommand kRegister{Command{
       rollout->add_option("--steps", o->steps, "environment steps (episodes auto-reset)")
           ->capture_default_str();
       rollout->add_option("--seed", o->seed, "layout seed")->capture_default_str();
-      rollout->add_option("--policy", o->policy, "zero or random (uniform on the action box)")
+      rollout
+          ->add_option("--policy", o->policy,
+                       "zero, random (uniform on the action box) or goal (Point: scripted)")
           ->capture_default_str();
       rollout->add_option("--out", o->out, "per-step CSV with the layouts as # comment lines");
       return [o, list] { return list->parsed() ? run_list() : run_rollout(*o); };

@@ -28,7 +28,7 @@ set_tests_properties(cli:env:unknown_task PROPERTIES LABELS unit PASS_REGULAR_EX
 add_test(NAME cli:env:bad_policy
          COMMAND sh -c "\"$0\" env rollout PointGoal1 --policy greedy 2>&1; echo \"exit=$?\"" ${_cli})
 set_tests_properties(cli:env:bad_policy PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "error: --policy: 'greedy' is not one of zero, random.*exit=3")
+  "error: --policy: 'greedy' is not one of zero, random, goal.*exit=3")
 
 add_test(NAME cli:env:bad_steps
          COMMAND sh -c "\"$0\" env rollout PointGoal1 --steps 0 2>&1; echo \"exit=$?\"" ${_cli})
@@ -39,3 +39,8 @@ add_test(NAME cli:env:bad_out
          COMMAND sh -c "\"$0\" env rollout PointGoal1 --steps 5 --out /nonexistent/dir/x.csv 2>&1; echo \"exit=$?\"" ${_cli})
 set_tests_properties(cli:env:bad_out PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
   "error: --out: cannot write '/nonexistent/dir/x.csv'.*exit=3")
+
+add_test(NAME cli:env:goal_policy_reaches_goals
+         COMMAND ${_cli} env rollout PointGoal1 --steps 400 --seed 1 --policy goal)
+set_tests_properties(cli:env:goal_policy_reaches_goals PROPERTIES LABELS unit
+  PASS_REGULAR_EXPRESSION "\"goals_met\": [1-9]")
