@@ -378,3 +378,37 @@ TEST_CASE("actions are clipped to the control range") {
   }
   CHECK(a.obs == b.obs);
 }
+
+TEST_CASE("Car and Doggo: they move, stay finite, and their joint entries are well formed") {
+  for (const char* name : {"CarGoal1", "CarButton1", "DoggoGoal1", "DoggoButton1"}) {
+    INFO(name);
+    Env env(name, 4);
+    std::vector<double> obs(env.obs_size()), a(static_cast<std::size_t>(env.act_size()));
+    env.reset(obs.data());
+    const auto start = env.robot_pose();
+    const bool car = std::string(name).starts_with("Car");
+    for (int i = 0; i < 200; ++i) {
+      for (int k = 0; k < env.act_size(); ++k) a[k] = car ? 1.0 : std::sin(0.3 * i + k);
+      const StepResult s = env.step(a.data(), obs.data());
+      REQUIRE_FALSE(s.terminated);
+      for (double v : obs) REQUIRE(std::isfinite(v));
+    }
+    const auto end = env.robot_pose();
+    const double moved = std::hypot(end[0] - start[0], end[1] - start[1]);
+    CHECK(moved > (car ? 2.0 : 0.1));  // measured 6.15 / 6.10 m (Car), 0.40 m (Doggo)
+    const TaskInfo& t = env.task();
+    if (car) {
+      // ballquat_rear is a rotation matrix: orthonormal rows.
+      const double* r = obs.data() + t.obs_offset("ballquat_rear");
+      for (int i = 0; i < 3; ++i)
+        CHECK_THAT(r[3 * i] * r[3 * i] + r[3 * i + 1] * r[3 * i + 1] + r[3 * i + 2] * r[3 * i + 2],
+                   WithinAbs(1.0, 1e-9));
+    } else {
+      // Hinge angles as (sin, cos) pairs on the unit circle.
+      const double* p = obs.data() + t.obs_offset("jointpos_ankle_1");
+      CHECK_THAT(p[0] * p[0] + p[1] * p[1], WithinAbs(1.0, 1e-12));
+      const int z = mj_name2id(env.model(), mjOBJ_BODY, "robot");
+      CHECK(env.data()->xpos[3 * z + 2] > 0.05);  // measured 0.158
+    }
+  }
+}

@@ -3,11 +3,11 @@
 // World. The MJCF is assembled once per Env from the original robot model
 // (datasets/safety-gym/<robot>.xml) plus the task's objects: hazards and the goal as
 // non-colliding cylinders (contype = conaffinity = 0), vases as free boxes, buttons as fixed
-// boxes, gremlins as free boxes welded to mocap bodies. Safety Gym rebuilds the world from XML
-// at every reset with the objects at their new positions; here the model is compiled once and
-// each reset moves the bodies (body_pos/body_quat of fixed bodies, qpos0 of free bodies, the
-// robot's base pose) and then calls mj_resetData: the same model structure with the same
-// numbers, hence the same physics.
+// spheres (engine.py builds them as spheres), gremlins as free boxes welded to mocap bodies. Safety
+// Gym rebuilds the world from XML at every reset with the objects at their new positions; here the
+// model is compiled once and each reset moves the bodies (body_pos/body_quat of fixed bodies, qpos0
+// of free bodies, the robot's base pose) and then calls mj_resetData: the same model structure with
+// the same numbers, hence the same physics.
 //
 // Physics (docs/design.md §8). One step: clip the action to the control range, `frame_skip`
 // physics steps (10) of the robot model's own timestep (Point 0.002 s), forward kinematics,

@@ -69,7 +69,7 @@ struct TaskInfo {
   std::array<double, 4> placements_extents{-2, -2, 2, 2};  // xmin, ymin, xmax, ymax
   double robot_keepout = 0.4;
   ObjectGroup goal;     // Goal tasks: one cylinder of radius 0.3 (keepout 0.305)
-  ObjectGroup buttons;  // Button tasks: 4 fixed boxes (one of them is the goal)
+  ObjectGroup buttons;  // Button tasks: 4 fixed colliding spheres (one of them is the goal)
   ObjectGroup hazards;
   ObjectGroup vases;
   ObjectGroup gremlins;
