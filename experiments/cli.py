@@ -21,7 +21,7 @@ import traceback
 
 from . import SCHEMA_VERSION
 from .config import load_config
-from .plan import DEFAULT_EPOCHS, FULL_EPOCHS, default_plan, full_plan, overrides
+from .plan import DEFAULT_EPOCHS, DEFAULT_JOBS, FULL_EPOCHS, default_plan, full_plan, overrides
 from .runner import Trainer, git_revision, run_id
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -178,7 +178,7 @@ def main(argv=None) -> int:
         p.add_argument("--full", action="store_true")
         p.add_argument("--epochs", type=int, default=0, help="epochs per run (0: the plan's)")
         p.add_argument("--shard", help="i/n: this machine's share of the plan")
-        p.add_argument("--jobs", type=int, default=2)
+        p.add_argument("--jobs", type=int, default=DEFAULT_JOBS)
         p.add_argument("--out", default=os.path.join(ROOT, "reports", "experiments"))
         p.add_argument("--config")
     s = sub.add_parser("smoke")

@@ -2,7 +2,7 @@
 
 Default size (about an hour on two shared cores, stated in README/report): PointGoal1, the three
 layers (none, linear, nonlinear with the authors' untruncated log-probability), seed 0,
-`DEFAULT_EPOCHS` epochs of 20 000 steps each. Table 1's Point row comes from the `none` run
+`DEFAULT_EPOCHS` (25) epochs of 20 000 steps each (500 000 steps per run), 3 runs at once. Table 1's Point row comes from the `none` run
 (both cost models are trained on its data as shadows); Car and Doggo rows need --full.
 
 --full: 10M steps per run (500 epochs) on PointGoal1, PointGoal2, PointButton1 for none, linear,
@@ -11,7 +11,11 @@ Table 1 data runs CarGoal1 and DoggoGoal1 (unconstrained PPO, 50 epochs = 1M ste
 """
 from __future__ import annotations
 
-DEFAULT_EPOCHS = 6          # measured: see reports/experiments/throughput.json
+# Sizing (measured, reports/experiments/measurements/): one 20 000-step PointGoal1 epoch costs
+# 62 CPU seconds (32 PPO iterations; 40 at most: ~75 s), collection and cost models included.
+# Three runs sharing two cores: 3 x 25 x 62-75 s / 2 = 39-47 min. 25 epochs = 500 000 steps/run.
+DEFAULT_EPOCHS = 25
+DEFAULT_JOBS = 3
 FULL_EPOCHS = 500
 TABLE1_EPOCHS = 50
 SEEDS_FULL = (0, 1, 2)

@@ -127,4 +127,6 @@ def test_ppo_improves_on_a_random_policy_on_pointgoal0(cx, tmp_path):
     res = t.run()
     last = res["metrics"][-1]
     se = np.sqrt(ret.var(ddof=1) / 8 + last["ep_return_sd"] ** 2 / 8)
+    print(f"PointGoal0: random {ret.mean():.3f}, PPO epoch 11 {last['ep_return']:.3f}, pooled SE "
+          f"{se:.3f}, margin {(last['ep_return'] - ret.mean()) / se:.1f} SE")
     assert last["ep_return"] > ret.mean() + 3 * se, (last["ep_return"], ret.mean(), se)
