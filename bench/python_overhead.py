@@ -29,16 +29,17 @@ BATCH = 16
 
 
 def time_calls(call, seconds=1.0):
-    """Mean µs per call over one round of about `seconds`, after a warm-up."""
+    """(real, CPU) µs per call over one round of about `seconds`, after a warm-up. CPU time is
+    the process's (all threads), as Google Benchmark's cpu_time."""
     for _ in range(20):
         call()
-    n, t0 = 0, time.perf_counter()
+    n, t0, c0 = 0, time.perf_counter(), time.process_time()
     while True:
         call()
         n += 1
         elapsed = time.perf_counter() - t0
         if elapsed >= seconds:
-            return elapsed / n * 1e6  # µs per call
+            return elapsed / n * 1e6, (time.process_time() - c0) / n * 1e6
 
 
 def vec_env_call(threads):
@@ -66,7 +67,7 @@ def cpp_round(bench, name):
                           "--benchmark_format=json"], capture_output=True, text=True, check=True)
     (row,) = json.loads(out.stdout)["benchmarks"]
     assert row["time_unit"] == "us"
-    return row["real_time"]
+    return row["real_time"], row["cpu_time"]
 
 
 def main():
@@ -80,19 +81,23 @@ def main():
              for t in (1, 2)}
     report = {"batch": BATCH, "repetitions": a.repetitions, "load_average": os.getloadavg(),
               "build": constellation.build_info(), "calls": {}}
-    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    print(f"{'call (batch/threads)':<22}{'C++ µs':>10}{'Python µs':>12}{'overhead':>10}   (medians of "
-          f"{a.repetitions} rounds)")
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; medians of "
+          f"{a.repetitions} rounds; overhead = Python / C++ - 1")
+    print(f"{'call (batch/threads)':<22}{'C++ µs':>10}{'Python µs':>11}{'overhead':>10}"
+          f"{'C++ CPU µs':>12}{'Python CPU':>12}{'CPU ovh.':>10}")
     for name, call in calls.items():
         py, cpp = [], []
         for _ in range(a.repetitions):
             py.append(time_calls(call))
             cpp.append(cpp_round(a.bench, name))
-        p, c = statistics.median(py), statistics.median(cpp)
-        overhead = p / c - 1
+        p, c = (statistics.median(x[0] for x in v) for v in (py, cpp))
+        pc, cc = (statistics.median(x[1] for x in v) for v in (py, cpp))
         report["calls"][name] = {"cpp_us": cpp, "python_us": py, "cpp_median_us": c,
-                                 "python_median_us": p, "overhead": overhead}
-        print(f"{name:<22}{c:>10.1f}{p:>12.1f}{100 * overhead:>9.1f}%")
+                                 "python_median_us": p, "overhead": p / c - 1,
+                                 "cpp_cpu_median_us": cc, "python_cpu_median_us": pc,
+                                 "cpu_overhead": pc / cc - 1}
+        print(f"{name:<22}{c:>10.1f}{p:>11.1f}{100 * (p / c - 1):>9.1f}%"
+              f"{cc:>12.1f}{pc:>12.1f}{100 * (pc / cc - 1):>9.1f}%")
     if a.json:
         pathlib.Path(a.json).write_text(json.dumps(report, indent=1) + "\n")
 

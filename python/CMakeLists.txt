@@ -16,24 +16,16 @@ find_package(pybind11 2.6 CONFIG REQUIRED)
 set(CONSTELLATION_PYTHON_SOURCES
     src/module.cpp src/arrays.cpp src/options.cpp src/network_binding.cpp src/censor_binding.cpp
     src/linear_layer_binding.cpp src/prob_binding.cpp src/vec_env_binding.cpp)
-# TEMPORARY while envs/ has no target yet
-if(NOT TARGET constellation::envs OR CONSTELLATION_PYTHON_NO_ENVS)
-  list(REMOVE_ITEM CONSTELLATION_PYTHON_SOURCES src/vec_env_binding.cpp)
-endif()
 pybind11_add_module(constellation_python MODULE ${CONSTELLATION_PYTHON_SOURCES})
 target_compile_options(constellation_python PRIVATE ${CONSTELLATION_WARNINGS})
-target_link_libraries(constellation_python PRIVATE constellation::core)
-if(TARGET constellation::envs AND NOT CONSTELLATION_PYTHON_NO_ENVS)
-  target_link_libraries(constellation_python PRIVATE constellation::envs)
-  target_compile_definitions(constellation_python PRIVATE CONSTELLATION_PYTHON_ENVS)
-endif()
+target_link_libraries(constellation_python PRIVATE constellation::core constellation::envs)
 set_target_properties(constellation_python PROPERTIES
   OUTPUT_NAME constellation
   LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
 
 # pytest suite (tests/python), label unit. pytest exits 5 when it collected no test: that is a
 # failure here, as every other non-zero exit (CTest never passes vacuously).
-if(CONSTELLATION_BUILD_TESTS AND TARGET constellation::envs)
+if(CONSTELLATION_BUILD_TESTS)
   add_executable(vec_env_reference ${PROJECT_SOURCE_DIR}/tests/python/vec_env_reference.cpp)
   target_compile_options(vec_env_reference PRIVATE ${CONSTELLATION_WARNINGS})
   target_link_libraries(vec_env_reference PRIVATE constellation::envs)
@@ -55,7 +47,7 @@ endif()
 # The C++ side of the Python-overhead measurement (bench/python_overhead.cpp, Google
 # Benchmark): the same VecEnv.step and censor calls without Python; bench/python_overhead.py
 # times the Python calls and reports the ratio.
-if(CONSTELLATION_BUILD_BENCH AND TARGET constellation::envs AND EXISTS ${PROJECT_SOURCE_DIR}/bench/python_overhead.cpp)
+if(CONSTELLATION_BUILD_BENCH)
   add_executable(bench_python_overhead ${PROJECT_SOURCE_DIR}/bench/python_overhead.cpp)
   target_compile_options(bench_python_overhead PRIVATE ${CONSTELLATION_WARNINGS})
   target_link_libraries(bench_python_overhead PRIVATE constellation::core constellation::envs

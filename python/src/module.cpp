@@ -52,7 +52,5 @@ PYBIND11_MODULE(constellation, m) {
   constellation::python::bind_censor(m);
   constellation::python::bind_linear_layer(m);
   constellation::python::bind_prob(m);
-#ifdef CONSTELLATION_PYTHON_ENVS
   constellation::python::bind_vec_env(m);
-#endif
 }

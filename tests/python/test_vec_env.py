@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import constellation
+from conftest import run_cli
 
 
 def test_tasks_and_sizes():
@@ -147,3 +148,34 @@ def test_bad_input_raises_value_error():
         env.num_threads = -1
     with pytest.raises(ValueError, match="max_episode_steps"):
         constellation.VecEnv("PointGoal1", 2, 0, max_episode_steps=0)
+
+
+@pytest.mark.parametrize("task", ["PointGoal1", "PointButton1"])
+def test_equals_the_cli_rollout(cli, tmp_path, task):
+    # `constellation env rollout --policy zero --out` writes one environment's per-step poses,
+    # rewards, costs and goals (fixed decimals); VecEnv(task, 1, seed) with zero actions gives
+    # the same rows, formatted the same way, across an episode end (1000 steps) and the reset.
+    steps, seed = 1100, 4
+    csv = tmp_path / "rollout.csv"
+    code, out, err = run_cli(cli, "env", "rollout", task, "--steps", steps, "--seed", seed,
+                             "--policy", "zero", "--out", csv)
+    assert code == 0, err
+    rows = [l for l in csv.read_text().splitlines() if l and not l.startswith("#")][1:]
+    assert len(rows) == steps
+    env = constellation.VecEnv(task, 1, seed)
+    env.reset()
+    zero = np.zeros((1, env.act_size))
+    episode = 0
+    for s in range(steps):
+        obs, reward, cost, term, trunc, info = env.step(zero)
+        i = {k: v[0] for k, v in info.items()}
+        fields = [str(episode), str(i["episode_step"])] + [
+            f"{i[k]:.6f}" for k in ("robot_x", "robot_y", "robot_yaw")]
+        fields += [f"{0.0:.6f}"] * env.act_size
+        fields += [f"{reward[0]:.9g}", f"{cost[0]:g}"]
+        fields += [f"{i[k]:g}" for k in constellation.cost_type_names]
+        fields += [str(int(i["goal_met"])), f"{i['goal_x']:.6f}", f"{i['goal_y']:.6f}"]
+        assert ",".join(fields) == rows[s], f"step {s}"
+        if term[0] or trunc[0]:
+            episode += 1
+    assert episode == out["episodes_completed"] == 1
