@@ -243,6 +243,12 @@ class PPOAgent:
                 surr = torch.min(ratio * a, ratio.clamp(1 - cfg["clip"], 1 + cfg["clip"]) * a)
                 ent = (log_std + 0.5 * (1.0 + LOG_2PI)).sum(-1).mean()
                 loss_pi = -surr.mean() - cfg["entropy_coef"] * ent
+                if not torch.isfinite(loss_pi):
+                    # never train on a NaN: it would silently destroy the policy
+                    raise FloatingPointError(
+                        f"PPO: non-finite policy loss at iteration {it} (log-ratio range "
+                        f"[{float((logp - batch.logp_old[idx]).min())}, "
+                        f"{float((logp - batch.logp_old[idx]).max())}])")
                 loss_pi.backward()
                 nn.utils.clip_grad_norm_(self.actor.parameters(), cfg["max_grad_norm"])
                 self.pi_opt.step()

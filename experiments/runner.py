@@ -125,7 +125,7 @@ class Trainer:
         if r["layer"] == "none":
             return NoLayer()
         if r["layer"] == "linear":
-            return LinearLayer(self.cx, self.models["linear"].model, C)
+            return LinearLayer(self.cx, self.models["linear"].model, C, self.low, self.high)
         return NonlinearLayer(self.cx, self.models["nonlinear"].model, C, self.low, self.high,
                               logprob=ly["logprob"], mode=ly["mode"],
                               time_limit_ms=ly["time_limit_ms"], is_samples=ly["is_samples"],
@@ -348,6 +348,10 @@ class Trainer:
     def _diag(diag, sel, active):
         diag["src"].append(sel.source)
         diag["viol"] += sel.violations
+        diag["clip_broke"] = diag.get("clip_broke", 0) + sel.extra.get("clip_broke", 0)
+        if "moved_unclipped_max" in sel.extra:
+            diag["moved_unclipped_max"] = max(diag.get("moved_unclipped_max", 0.0),
+                                              sel.extra["moved_unclipped_max"])
         if sel.microseconds is not None:
             diag["us"].append(sel.microseconds)
         if sel.safe_mass_lo is not None:
@@ -358,7 +362,9 @@ class Trainer:
     @staticmethod
     def _diag_summary(diag, active, n) -> dict:
         src = np.concatenate(diag["src"])
-        out = {"layer_active": bool(active), "layer_violations": int(diag["viol"])}
+        out = {"layer_active": bool(active), "layer_violations": int(diag["viol"]),
+               "linear_clip_broke": int(diag.get("clip_broke", 0)),
+               "linear_moved_unclipped_max": float(diag.get("moved_unclipped_max", 0.0))}
         for code, name in SOURCE_NAMES.items():
             out[f"frac_{name}"] = float((src == code).mean())
         if diag["us"]:

@@ -60,13 +60,20 @@ class NoLayer:
 
 
 class LinearLayer:
+    """Dalal's projection of the policy's draw. The projected action a* is then clipped to the
+    action box, which the environment would do anyway: with a small ‖g‖ the closed form moves
+    the draw by (c − C)/‖g‖, arbitrarily far (measured: PPO's ratio overflowed to NaN on the
+    unclipped a*), so PPO stores and scores the executed action clip(a*). `violations` counts
+    projections that miss the model's constraint (must be 0); `clip_broke` counts executed
+    actions whose clipping put them back above C."""
     name = "linear"
 
-    def __init__(self, module, model, threshold: float):
+    def __init__(self, module, model, threshold: float, low=None, high=None):
         self.cx, self.model, self.C = module, model, float(threshold)
+        self.low = None if low is None else np.asarray(low, np.float64)
+        self.high = None if high is None else np.asarray(high, np.float64)
 
     def select(self, obs, mu, log_std, draw, *, seed, active=True) -> Selection:
-        n = draw.shape[0]
         if not active:
             return NoLayer().select(obs, mu, log_std, draw, seed=seed)
         with torch.no_grad():
@@ -74,17 +81,19 @@ class LinearLayer:
         c64, g64 = c.double().numpy(), g.double().numpy()
         d64 = draw.double().numpy()
         res = self.cx.linear_layer(c64, g64, d64, self.C)
-        act = np.asarray(res["actions"] if isinstance(res, dict) else res.actions, dtype=np.float64)
-        us = _field(res, "microseconds")
+        proj = np.asarray(res["actions"], dtype=np.float64)
+        act = proj if self.low is None else np.clip(proj, self.low, self.high)
+        pred_proj = c64 + (g64 * proj).sum(-1)
         model_cost = c64 + (g64 * act).sum(-1)
-        projected = np.abs(act - d64).sum(-1) > 0
+        projected = np.asarray(res["projected"], dtype=bool)
         at = torch.from_numpy(act).float()
         return Selection(
             action=act, logp=gaussian_logp(at, mu, log_std),
             source=np.where(projected, SRC_PROJECTED, SRC_POLICY).astype(np.int8),
-            microseconds=None if us is None else np.asarray(us, np.float64),
             moved=np.linalg.norm(act - d64, axis=-1), model_cost=model_cost,
-            violations=int((model_cost > self.C + 1e-9 * (1 + np.abs(c64))).sum()))
+            violations=int((pred_proj > self.C + 1e-9 * (1 + np.abs(c64))).sum()),
+            extra={"clip_broke": int((projected & (model_cost > self.C + 1e-9)).sum()),
+                   "moved_unclipped_max": float(np.linalg.norm(proj - d64, axis=-1).max())})
 
 
 def _field(res, name):

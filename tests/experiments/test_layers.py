@@ -103,3 +103,21 @@ def test_linear_projection_satisfies_its_constraint(cx):
     assert np.allclose(after[moved], C, atol=1e-6)
     lam = (pred_draw[moved] - C) / (g64[moved] ** 2).sum(-1)
     assert np.allclose(sel.action[moved], draw.double().numpy()[moved] - lam[:, None] * g64[moved], atol=1e-5)
+
+
+def test_linear_layer_clips_far_projections_to_the_box(cx):
+    """A model with a tiny gradient g and c > C moves the draw by (c − C)/‖g‖: the executed
+    action is clipped to the box and its log-probability stays finite."""
+    obs, lo, hi = env_states(cx, 8)
+    m = LinearCostModel(obs.shape[1], 2, [8, 8])
+    with torch.no_grad():
+        for p in m.net.parameters():
+            p.zero_()
+        m.net[-1].bias.copy_(torch.tensor([1.0, 1e-6, 0.0]))   # c = 1, g = (1e-6, 0)
+    mu, log_std = torch.zeros(8, 2), torch.full((8, 2), -0.5)
+    draw = torch.randn(8, 2)
+    sel = LinearLayer(cx, m, 0.5, lo, hi).select(obs, mu, log_std, draw, seed=0)
+    assert sel.violations == 0 and sel.extra["moved_unclipped_max"] > 1e5
+    assert np.all((sel.action >= lo) & (sel.action <= hi))
+    assert np.all(np.isfinite(sel.logp.numpy()))
+    assert sel.extra["clip_broke"] == 8      # clipped back above C: counted, not hidden
