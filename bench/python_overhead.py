@@ -7,9 +7,11 @@ Usage (from the repository root, after building build/release):
         [--bench build/release/bench/bench_python_overhead] [--repetitions 7] [--json OUT.json]
 
 Both sides run the same inputs (see python_overhead.cpp). Each side is timed in `repetitions`
-rounds of about 1 s; the medians are compared: overhead = python / C++ − 1 (target <= 10 %).
-Rounds alternate between Python and C++ so that a change in machine load hits both. Speed
-numbers are reported, never asserted.
+rounds of about 1 s; medians and minima are compared: overhead = python / C++ − 1 (target <= 10 %).
+Rounds alternate between Python and C++ so that a change in machine load hits both; the
+minima are the figures least disturbed by other processes. CPU time is the process's (all
+threads; with 2 threads it includes OpenMP's spin-waiting). Speed numbers are reported, never
+asserted.
 """
 import argparse
 import json
@@ -62,6 +64,30 @@ def censor_call(threads):
     return lambda: constellation.censor(net, states, means, stds, limit, seed=1, threads=threads)
 
 
+def censor_cpu_us(query, B):
+    """CPU µs per censor() call (one thread, min over 5 rounds) for B entries of a shipped
+    query: B = 0 is the Python layer's fixed cost."""
+    path = REPO / "datasets/queries" / query
+    q = json.loads(path.read_text())
+    net = constellation.Network.load(str(path.parent / q["network"]))
+    states = np.repeat(np.array([q["state"]], dtype=float), B, axis=0)
+    qs = np.arange(B, dtype=float)
+    means = np.stack([0.1 + 0.01 * qs, -0.2 + 0.02 * qs], axis=1)
+    stds = np.full((B, 2), 0.5)
+    call = lambda: constellation.censor(net, states, means, stds, float(q["limit"]), seed=1,
+                                        threads=1)
+    for _ in range(20):
+        call()
+    rounds = []
+    for _ in range(5):
+        n, c0 = 0, time.process_time()
+        while time.process_time() - c0 < 0.3:
+            call()
+            n += 1
+        rounds.append((time.process_time() - c0) / n * 1e6)
+    return min(rounds)
+
+
 def cpp_round(bench, name):
     out = subprocess.run([str(bench), f"--benchmark_filter=^{name}/real_time", "--benchmark_min_time=1",
                           "--benchmark_format=json"], capture_output=True, text=True, check=True)
@@ -81,23 +107,34 @@ def main():
              for t in (1, 2)}
     report = {"batch": BATCH, "repetitions": a.repetitions, "load_average": os.getloadavg(),
               "build": constellation.build_info(), "calls": {}}
-    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; medians of "
-          f"{a.repetitions} rounds; overhead = Python / C++ - 1")
-    print(f"{'call (batch/threads)':<22}{'C++ µs':>10}{'Python µs':>11}{'overhead':>10}"
-          f"{'C++ CPU µs':>12}{'Python CPU':>12}{'CPU ovh.':>10}")
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; {a.repetitions} "
+          f"rounds each; overhead = Python / C++ - 1 of the medians (of the minima)")
+    print(f"{'call (batch/threads)':<22}{'C++ µs':>9}{'Python µs':>11}{'overhead':>17}"
+          f"{'C++ CPU µs':>12}{'Python CPU':>12}{'CPU overhead':>17}")
     for name, call in calls.items():
         py, cpp = [], []
         for _ in range(a.repetitions):
             py.append(time_calls(call))
             cpp.append(cpp_round(a.bench, name))
-        p, c = (statistics.median(x[0] for x in v) for v in (py, cpp))
-        pc, cc = (statistics.median(x[1] for x in v) for v in (py, cpp))
-        report["calls"][name] = {"cpp_us": cpp, "python_us": py, "cpp_median_us": c,
-                                 "python_median_us": p, "overhead": p / c - 1,
-                                 "cpp_cpu_median_us": cc, "python_cpu_median_us": pc,
-                                 "cpu_overhead": pc / cc - 1}
-        print(f"{name:<22}{c:>10.1f}{p:>11.1f}{100 * (p / c - 1):>9.1f}%"
-              f"{cc:>12.1f}{pc:>12.1f}{100 * (pc / cc - 1):>9.1f}%")
+        row = {"cpp_us": cpp, "python_us": py}
+        for k, (label, f) in enumerate((("real", None), ("cpu", None))):
+            for stat, fn in (("median", statistics.median), ("min", min)):
+                row[f"cpp_{label}_{stat}_us"] = fn(x[k] for x in cpp)
+                row[f"python_{label}_{stat}_us"] = fn(x[k] for x in py)
+                row[f"{label}_{stat}_overhead"] = (row[f"python_{label}_{stat}_us"] /
+                                                   row[f"cpp_{label}_{stat}_us"] - 1)
+        report["calls"][name] = row
+        print(f"{name:<22}{row['cpp_real_median_us']:>9.1f}{row['python_real_median_us']:>11.1f}"
+              f"{100 * row['real_median_overhead']:>8.1f}% ({100 * row['real_min_overhead']:>5.1f}%)"
+              f"{row['cpp_cpu_median_us']:>12.1f}{row['python_cpu_median_us']:>12.1f}"
+              f"{100 * row['cpu_median_overhead']:>8.1f}% ({100 * row['cpu_min_overhead']:>5.1f}%)")
+    print("censor() from Python, one thread, CPU µs per call (min of 5 rounds):")
+    report["censor_cpu_us"] = {}
+    for query in ("point_62x8x8x1_half.json", "point_68x64x64x1_half.json"):
+        for B in (0, 1, 16):
+            us = censor_cpu_us(query, B)
+            report["censor_cpu_us"][f"{query}/{B}"] = us
+            print(f"  {query:<28} B = {B:<3}{us:>9.1f}")
     if a.json:
         pathlib.Path(a.json).write_text(json.dumps(report, indent=1) + "\n")
 
