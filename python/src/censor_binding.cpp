@@ -243,9 +243,9 @@ struct CensorOutputs {
   }
 };
 
-py::dict censor(const std::shared_ptr<Network>& network, py::handle states, py::handle means,
-                py::handle stds_or_covariances, py::handle limit, py::handle lower,
-                py::handle upper, py::handle linear_network, const py::kwargs& kw) {
+py::dict censor(const std::shared_ptr<Network>& network, py::object states, py::object means,
+                py::object stds_or_covariances, py::object limit, py::object lower,
+                py::object upper, py::object linear_network, const py::kwargs& kw) {
   if (!network) throw py::value_error("censor: network is None");
   const CensoredSamplerOptions options = sampler_options(kw);
   const bool squeeze =

@@ -17,8 +17,8 @@
 namespace constellation::python {
 namespace {
 
-py::dict linear_layer(py::handle c_obj, py::handle g_obj, py::handle means_obj,
-                      py::handle limit_obj, py::handle projection) {
+py::dict linear_layer(py::object c_obj, py::object g_obj, py::object means_obj,
+                      py::object limit_obj, py::object projection) {
   ProjectionMethod method = CensoredSamplerOptions{}.projection;
   if (!projection.is_none()) {
     std::string name;

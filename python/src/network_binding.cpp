@@ -42,7 +42,7 @@ std::shared_ptr<Network> network_from_arrays(const py::sequence& weights,
 }
 
 // evaluate(x): x of shape (in,) → (out,), or (n, in) → (n, out).
-py::array_t<double> evaluate(const Network& net, py::handle x_obj) {
+py::array_t<double> evaluate(const Network& net, py::object x_obj) {
   const py::ssize_t in = net.input_size(), out = net.output_size();
   const Array x = as_array_any_rank(x_obj, "x", {{{"in", in}}, {{"n", kAny}, {"in", in}}});
   const bool single = x.ndim() == 1;
@@ -119,7 +119,7 @@ entry must be finite (ValueError otherwise).)doc")
       .def("__call__", &evaluate, py::arg("x"), "Same as evaluate(x).")
       .def(
           "condition_on_state",
-          [](const Network& net, py::handle state) {
+          [](const Network& net, py::object state) {
             const Array s = as_array(state, "state", {{"s", kAny}});
             return std::make_shared<Network>(net.condition_on_state(vector_view(s, 0, s.shape(0))));
           },

@@ -71,10 +71,10 @@ LinearConstraints region(py::ssize_t d, py::handle A_obj, py::handle b_obj, py::
   return c;
 }
 
-py::dict prob(py::handle mean_obj, py::handle cov_obj, py::handle A, py::handle b, py::handle lower,
-              py::handle upper, py::handle estimator_obj, py::handle seed_obj, py::handle samples,
-              py::handle randomizations, py::handle abs_error, py::handle rel_error,
-              py::handle max_samples) {
+py::dict prob(py::object mean_obj, py::object cov_obj, py::object A, py::object b, py::object lower,
+              py::object upper, py::object estimator_obj, py::object seed_obj, py::object samples,
+              py::object randomizations, py::object abs_error, py::object rel_error,
+              py::object max_samples) {
   const Array mean = as_array(mean_obj, "mean", {{"d", kAny}});
   const py::ssize_t d = mean.shape(0);
   const Array cov = as_array(cov_obj, "covariance", {{"d", d}, {"d", d}});

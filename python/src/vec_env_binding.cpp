@@ -49,9 +49,9 @@ py::dict task_dict(const TaskInfo& t) {
   return d;
 }
 
-std::unique_ptr<VecEnv> make_vec_env(const std::string& task, py::handle num_envs, py::handle seed,
-                                     py::handle physics_timestep, py::handle frame_skip,
-                                     py::handle max_episode_steps, py::handle num_threads) {
+std::unique_ptr<VecEnv> make_vec_env(const std::string& task, py::object num_envs, py::object seed,
+                                     py::object physics_timestep, py::object frame_skip,
+                                     py::object max_episode_steps, py::object num_threads) {
   const long long n = as_integer(num_envs, "num_envs");
   if (n < 1) throw py::value_error(fmt::format("num_envs: must be at least 1, got {}", n));
   if (n > std::numeric_limits<int>::max())
@@ -130,7 +130,7 @@ py::dict step_info(const VecEnv& v) {
   return d;
 }
 
-py::tuple step(VecEnv& v, py::handle actions_obj) {
+py::tuple step(VecEnv& v, py::object actions_obj) {
   const auto N = static_cast<py::ssize_t>(v.num_envs());
   const Array actions =
       as_array(actions_obj, "actions", {{"num_envs", N}, {"act_size", v.act_size()}});
@@ -233,7 +233,7 @@ NaN or inf (naming the entry), or a step before reset().)doc")
           "Upper bounds of the observation (obs_size,): +inf.")
       .def_property(
           "num_threads", &VecEnv::num_threads,
-          [](VecEnv& v, py::handle n) {
+          [](VecEnv& v, py::object n) {
             v.set_num_threads(static_cast<int>(as_integer(n, "num_threads")));
           },
           "Threads step()/reset() use (set 0 for all cores).")
