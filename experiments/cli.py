@@ -119,7 +119,7 @@ def envelope(a) -> dict:
     except ImportError:
         build = {}
     return {"schema_version": SCHEMA_VERSION, "git_revision": git_revision(), "module_build": build,
-            "command": " ".join(sys.argv), "full": bool(getattr(a, "full", False))}
+            "command": "scripts/experiments " + " ".join(sys.argv[1:]), "full": bool(getattr(a, "full", False))}
 
 
 def cmd_merge(a) -> int:
