@@ -82,10 +82,12 @@ class LinearLayer:
         d64 = draw.double().numpy()
         res = self.cx.linear_layer(c64, g64, d64, self.C)
         proj = np.asarray(res["actions"], dtype=np.float64)
-        act = proj if self.low is None else np.clip(proj, self.low, self.high)
+        projected = np.asarray(res["projected"], dtype=bool)
+        # unprojected draws are executed as drawn (the environment clips them, as with `none`)
+        act = proj if self.low is None else np.where(projected[:, None],
+                                                     np.clip(proj, self.low, self.high), proj)
         pred_proj = c64 + (g64 * proj).sum(-1)
         model_cost = c64 + (g64 * act).sum(-1)
-        projected = np.asarray(res["projected"], dtype=bool)
         at = torch.from_numpy(act).float()
         return Selection(
             action=act, logp=gaussian_logp(at, mu, log_std),
