@@ -46,6 +46,7 @@ void BM_VecEnvStep(benchmark::State& state, const std::string& task) {
 
 BENCHMARK_CAPTURE(BM_VecEnvStep, PointGoal1, std::string("PointGoal1"))
     ->Args({1, 1})
+    ->Args({16, 1})
     ->Args({16, 2})
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime()
