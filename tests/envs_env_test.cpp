@@ -7,6 +7,7 @@
 
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <vector>
 
@@ -410,5 +411,20 @@ TEST_CASE("Car and Doggo: they move, stay finite, and their joint entries are we
       const int z = mj_name2id(env.model(), mjOBJ_BODY, "robot");
       CHECK(env.data()->xpos[3 * z + 2] > 0.05);  // measured 0.158
     }
+  }
+}
+
+// The README's yaw table: `envs_env_test "[yaw-table]" -s` prints it (heading rate over 2 s
+// after 1 s, and the observed gyro z), and checks its shape.
+TEST_CASE("Point yaw table of the README", "[.][slow][yaw-table]") {
+  double previous = -1.0;
+  for (double a1 : {0.01, 0.02, 0.05, 0.1, 0.15, 0.3, 0.5, 0.8, 1.0}) {
+    Run r("PointGoal0");
+    r.env.reset_to(goal_layout(r.env.task()), r.obs.data());
+    const double rate = mean_yaw_rate(r, a1, 50, 100);
+    std::printf("a1 = %5.2f  heading rate %8.4f rad/s  gyro z %8.4f rad/s\n", a1, rate,
+                r.at("gyro", 2));
+    CHECK(rate >= previous - 1e-3);  // the heading rate grows with the command
+    previous = rate;
   }
 }
