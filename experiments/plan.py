@@ -1,0 +1,50 @@
+"""The experiment plan: which runs (shards) the default size and --full consist of.
+
+Default size (about an hour on two shared cores, stated in README/report): PointGoal1, the three
+layers (none, linear, nonlinear with the authors' untruncated log-probability), seed 0,
+`DEFAULT_EPOCHS` (25) epochs of 20 000 steps each (500 000 steps per run), 3 runs at once. Table 1's Point row comes from the `none` run
+(both cost models are trained on its data as shadows); Car and Doggo rows need --full.
+
+--full: 10M steps per run (500 epochs) on PointGoal1, PointGoal2, PointButton1 for none, linear,
+nonlinear (gaussian and censored log-probability) and PPO-Lagrangian, seeds 0, 1, 2; and the
+Table 1 data runs CarGoal1 and DoggoGoal1 (unconstrained PPO, 50 epochs = 1M steps, 3 seeds).
+"""
+from __future__ import annotations
+
+# Sizing (measured, reports/experiments/measurements/): one 20 000-step PointGoal1 epoch costs
+# 62 CPU seconds (32 PPO iterations; 40 at most: ~75 s), collection and cost models included.
+# Three runs sharing two cores: 3 x 25 x 62-75 s / 2 = 39-47 min. 25 epochs = 500 000 steps/run.
+DEFAULT_EPOCHS = 25
+DEFAULT_JOBS = 3
+FULL_EPOCHS = 500
+TABLE1_EPOCHS = 50
+SEEDS_FULL = (0, 1, 2)
+
+
+def run_spec(task, layer, seed, epochs, algo="ppo", logprob="gaussian", purpose="figure1"):
+    return {"task": task, "layer": layer, "algo": algo, "logprob": logprob, "seed": seed,
+            "epochs": epochs, "purpose": purpose}
+
+
+def default_plan(epochs: int = DEFAULT_EPOCHS) -> list[dict]:
+    return [run_spec("PointGoal1", layer, 0, epochs) for layer in ("none", "linear", "nonlinear")]
+
+
+def full_plan(epochs: int = FULL_EPOCHS) -> list[dict]:
+    plan = []
+    for seed in SEEDS_FULL:
+        for task in ("PointGoal1", "PointGoal2", "PointButton1"):
+            plan.append(run_spec(task, "none", seed, epochs))
+            plan.append(run_spec(task, "linear", seed, epochs))
+            plan.append(run_spec(task, "nonlinear", seed, epochs, logprob="gaussian"))
+            plan.append(run_spec(task, "nonlinear", seed, epochs, logprob="censored"))
+            plan.append(run_spec(task, "none", seed, epochs, algo="ppo_lag"))
+        for task in ("CarGoal1", "DoggoGoal1"):
+            plan.append(run_spec(task, "none", seed, TABLE1_EPOCHS, purpose="table1"))
+    return plan
+
+
+def overrides(spec: dict) -> dict:
+    return {"run": {"task": spec["task"], "layer": spec["layer"], "algo": spec["algo"],
+                    "seed": spec["seed"], "epochs": spec["epochs"]},
+            "layer": {"logprob": spec["logprob"]}}
