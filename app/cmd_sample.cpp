@@ -1,8 +1,10 @@
-// `constellation sample QUERY.json [--mode walk|exact|rejection|linear] [--count K] [--seed S]
-// [--time-limit-ms T] [--split NAME] [--estimator NAME] ...`: K actions of one query from the
-// censored policy (censored_sampler.hpp), as JSON {"samples": [...], "stats": {...}} inside the
-// output envelope. `--list` prints the names every option accepts. "No safe action" is an
-// answer (exit 0, outcome "no-safe-action"); bad input exits 3 with the field named.
+// `constellation sample QUERY.json [--mode walk|exact|rejection|linear|auto] [--count K]
+// [--seed S] [--fresh] [--time-limit-ms T] [--split NAME] [--estimator NAME] ...`: K actions of
+// one query from the censored policy (censored_sampler.hpp), as JSON {"samples": [...],
+// "stats": {...}} inside the output envelope. --fresh draws each action on a new tree with its
+// own streams (sample_query_fresh: what a training loop pays per step). `--list` prints the names
+// every option accepts. "No safe action" is an answer (exit 0, outcome "no-safe-action"); bad input
+// exits 3 with the field named.
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -17,6 +19,7 @@
 #include "constellation/query.hpp"
 #include "constellation/split_strategy.hpp"
 #include "constellation/truncated_sampler.hpp"
+#include "constellation/walk_sampler.hpp"
 
 namespace constellation::app {
 namespace {
@@ -26,6 +29,7 @@ struct SampleCliOptions {
   std::string mode = "walk";
   std::string projection = "largest-multiplier";
   bool list = false;
+  bool fresh = false;
   CensoredSamplerOptions sampler;
 };
 
@@ -42,6 +46,7 @@ json options_json(const CensoredSamplerOptions& o) {
           {"law", o.law},
           {"node_budget", o.node_budget},
           {"max_proposals", o.max_proposals},
+          {"auto_rejection_draws", o.auto_rejection_draws},
           {"projection", std::string(to_string(o.projection))}};
 }
 
@@ -53,6 +58,7 @@ int run(SampleCliOptions& o) {
     report["estimators"] = mass_estimator_names();
     report["bounders"] = bounder_names();
     report["samplers"] = truncated_sampler_names();
+    report["laws"] = walk_law_names();
     report["projections"] = {"largest-multiplier", "qp"};
     print_json(report);
     return kExitOk;
@@ -67,11 +73,13 @@ int run(SampleCliOptions& o) {
     throw InvalidInput("--" + why);
   }
   const Query q = load_query(o.query);
-  const QueryResult r = sample_query(q, o.sampler, 0);
+  const QueryResult r =
+      o.fresh ? sample_query_fresh(q, o.sampler, 0) : sample_query(q, o.sampler, 0);
   json report = output_envelope("sample", 1);
   report["seed"] = o.sampler.seed;
   report["query"] = o.query;
   report["options"] = options_json(o.sampler);
+  report["options"]["fresh"] = o.fresh;
   report.update(query_result_json(r, q.limit));
   print_json(report);
   return kExitOk;
@@ -83,7 +91,8 @@ const RegisterCommand kRegister{Command{
       auto o = std::make_shared<SampleCliOptions>();
       CensoredSamplerOptions& s = o->sampler;
       app.add_option("query", o->query, "QUERY.json (see README, \"Queries\")");
-      app.add_option("--mode", o->mode, "walk | exact | rejection | linear")->capture_default_str();
+      app.add_option("--mode", o->mode, "walk | exact | rejection | linear | auto")
+          ->capture_default_str();
       app.add_option("--count", s.count, "actions to draw")->capture_default_str();
       app.add_option("--seed", s.seed, "seed of every random stream")->capture_default_str();
       app.add_option("--time-limit-ms", s.time_limit_ms,
@@ -100,12 +109,19 @@ const RegisterCommand kRegister{Command{
                      "opportunistic draws per visited node (-1: defaults)")
           ->capture_default_str();
       app.add_option("--law", s.law,
-                     "walk: algorithm1 (the paper's) | exact-trials (exact censoring on any tree)")
+                     "walk: algorithm1 (the paper's) | exact-trials | bound-trials (exact "
+                     "censoring on any tree; --list)")
           ->capture_default_str();
       app.add_option("--node-budget", s.node_budget, "nodes in the tree at most")
           ->capture_default_str();
       app.add_option("--max-proposals", s.max_proposals, "rejection: proposals per action")
           ->capture_default_str();
+      app.add_option(
+             "--auto-rejection-draws", s.auto_rejection_draws,
+             "auto: rejection draws before the tree (-1: chosen online from measured costs)")
+          ->capture_default_str();
+      app.add_flag("--fresh", o->fresh,
+                   "draw each of the --count actions on a new tree with its own streams");
       app.add_option("--projection", o->projection, "linear: largest-multiplier | qp")
           ->capture_default_str();
       app.add_flag("--list,--list-splits", o->list,

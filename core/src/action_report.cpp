@@ -16,6 +16,8 @@ std::string_view to_string(ActionSource s) {
       return "rejection";
     case ActionSource::kLinear:
       return "linear";
+    case ActionSource::kNone:
+      return "none";
   }
   return "unknown";
 }

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <exception>
 #include <limits>
+#include <map>
+#include <mutex>
 
 #include "constellation/bounds.hpp"
 #include "constellation/error.hpp"
@@ -46,9 +48,25 @@ bool is_diagonal(const Eigen::MatrixXd& cov) {
   return true;
 }
 
-std::string default_estimator(int d) {
-  return d == 1 ? "exact-1d" : d == 2 ? "exact-2d" : "tilting";
+// auto mode's online costs (microseconds), per network shape, shared by every sampler of the
+// process: the mean time of one rejection proposal and of one tree-served action.
+struct AutoCosts {
+  double rejection_us = 0.0, rejection_n = 0.0;
+  double tree_us = 0.0, tree_n = 0.0;
+};
+std::mutex& auto_costs_mutex() {
+  static std::mutex m;
+  return m;
 }
+std::map<std::string, AutoCosts>& auto_costs() {
+  static std::map<std::string, AutoCosts> c;
+  return c;
+}
+std::string shape_key(const Query& q) {
+  return fmt::format("{}:{}:{}:{}", q.dim(), q.cost->num_layers(), q.cost->num_hidden_neurons(),
+                     q.cost->input_size());
+}
+constexpr std::int64_t kAutoMinDraws = 16, kAutoMaxDraws = 1'000'000, kAutoPriorDraws = 256;
 
 }  // namespace
 
@@ -64,15 +82,19 @@ std::string_view to_string(SamplingMode m) {
       return "rejection";
     case SamplingMode::kLinear:
       return "linear";
+    case SamplingMode::kAuto:
+      return "auto";
   }
   return "unknown";
 }
 
-std::vector<std::string> sampling_mode_names() { return {"walk", "exact", "rejection", "linear"}; }
+std::vector<std::string> sampling_mode_names() {
+  return {"walk", "exact", "rejection", "linear", "auto"};
+}
 
 SamplingMode sampling_mode_from_string(std::string_view name, const std::string& option) {
-  for (SamplingMode m :
-       {SamplingMode::kWalk, SamplingMode::kExact, SamplingMode::kRejection, SamplingMode::kLinear})
+  for (SamplingMode m : {SamplingMode::kWalk, SamplingMode::kExact, SamplingMode::kRejection,
+                         SamplingMode::kLinear, SamplingMode::kAuto})
     if (to_string(m) == name) return m;
   throw InvalidInput(fmt::format("{}: unknown sampling mode '{}' (known: {})", option, name,
                                  join(sampling_mode_names())));
@@ -89,8 +111,11 @@ std::string CensoredSamplerOptions::validate() const {
   if (!estimator.empty() && !contains_name(mass_estimator_names(), estimator))
     return fmt::format("estimator: unknown mass estimator '{}' (known: {})", estimator,
                        join(mass_estimator_names()));
-  if (law != "algorithm1" && law != "exact-trials")
-    return fmt::format("law: unknown walk law '{}' (known: algorithm1, exact-trials)", law);
+  if (const auto laws = walk_law_names(); !contains_name(laws, law))
+    return fmt::format("law: unknown walk law '{}' (known: {})", law, join(laws));
+  if (auto_rejection_draws < -1)
+    return fmt::format("auto_rejection_draws: must be -1 (online) or >= 0 (got {})",
+                       auto_rejection_draws);
   if (!contains_name(bounder_names(), bounder))
     return fmt::format("bounder: unknown bounder '{}' (known: {})", bounder, join(bounder_names()));
   if (!sampler.empty() && !contains_name(truncated_sampler_names(), sampler))
@@ -152,8 +177,8 @@ struct CensoredSampler::BoxSampler {
     }
     kind = 1.0 - outside >= kMinPlainBoxMass ? Kind::kPlain : Kind::kTilting;
     if (kind == Kind::kTilting) tilting = make_truncated_sampler("tilting");
-    const auto est = make_mass_estimator(o.estimator.empty() ? default_estimator(d) : o.estimator,
-                                         EstimatorOptions{});
+    const auto est = make_mass_estimator(
+        o.estimator.empty() ? default_tree_estimator(d) : o.estimator, EstimatorOptions{});
     RandomStream rng(o.seed, derive_stream(StreamPurpose::kMassEstimate, query_index,
                                            std::numeric_limits<std::uint64_t>::max()));
     log_mass = est->estimate(q.policy, constraints, rng).log_probability;
@@ -211,28 +236,13 @@ CensoredSampler::CensoredSampler(const Query& query, const CensoredSamplerOption
   query_.validate();
   switch (options_.mode) {
     case SamplingMode::kWalk:
-    case SamplingMode::kExact: {
-      WalkOptions w;
-      w.mode = options_.mode == SamplingMode::kExact ? WalkMode::kExact : WalkMode::kWalk;
-      w.tree.split = options_.split;
-      w.tree.estimator = options_.estimator;
-      w.tree.bounder = options_.bounder;
-      w.tree.node_budget = options_.node_budget;
-      w.tree.seed = options_.seed;
-      w.tree.query_id = query_index_;
-      if (!options_.sampler.empty()) w.sampler = options_.sampler;
-      if (options_.time_limit_ms > 0.0) w.time_limit_ms = options_.time_limit_ms;
-      w.law = walk_law_from_string(options_.law);
-      if (options_.opportunistic >= 0) {
-        w.root_draws = options_.opportunistic;
-        w.frontier_draws = options_.opportunistic;
-        w.interior_draws = w.law == WalkLaw::kExactTrials ? 0 : options_.opportunistic;
-      }
-      if (const std::string why = w.validate(); !why.empty())
-        throw InvalidInput("walk options: " + why);
-      walk_ = std::make_unique<WalkSampler>(query_, std::move(w));
+    case SamplingMode::kExact:
+      make_walk(options_);
       break;
-    }
+    case SamplingMode::kAuto:
+      // The tree is built only when the rejection stage fails (make_walk in sample_auto).
+      box_ = std::make_unique<BoxSampler>(query_, options_, query_index_);
+      break;
     case SamplingMode::kLinear:
       if (query_.linear_network) {
         linear_model_ = network_cost_model(*query_.linear_network, query_.state, query_.limit);
@@ -248,6 +258,32 @@ CensoredSampler::CensoredSampler(const Query& query, const CensoredSamplerOption
       break;
   }
   construction_us_ = static_cast<double>(steady_us() - t0);
+}
+
+void CensoredSampler::make_walk(const CensoredSamplerOptions& o) {
+  WalkOptions w;
+  w.mode = o.mode == SamplingMode::kExact ? WalkMode::kExact : WalkMode::kWalk;
+  w.tree.split = o.split;
+  w.tree.estimator = o.estimator;
+  w.tree.bounder = o.bounder;
+  w.tree.node_budget = o.node_budget;
+  w.tree.seed = o.seed;
+  w.tree.query_id = query_index_;
+  if (!o.sampler.empty()) w.sampler = o.sampler;
+  if (o.time_limit_ms > 0.0) w.time_limit_ms = o.time_limit_ms;
+  w.law = walk_law_from_string(o.law);
+  if (o.mode == SamplingMode::kAuto) {
+    // An exact law; the root's draws are the rejection stage already.
+    if (w.law != WalkLaw::kExactTrials) w.law = WalkLaw::kBoundTrials;
+    w.root_draws = 0;
+    w.frontier_draws = 0;
+    w.interior_draws = 0;
+  } else if (o.opportunistic >= 0) {
+    w.root_draws = o.opportunistic;
+    w.frontier_draws = o.opportunistic;
+    w.interior_draws = w.law == WalkLaw::kAlgorithm1 ? o.opportunistic : 0;
+  }
+  walk_ = std::make_unique<WalkSampler>(query_, std::move(w));
 }
 
 CensoredSampler::~CensoredSampler() = default;
@@ -269,10 +305,13 @@ ActionReport CensoredSampler::sample(std::uint64_t draw_index, LinearActionDetai
       r = walk_->sample(draw_index);
       break;
     case SamplingMode::kRejection:
-      r = sample_rejection(draw_index);
+      r = sample_rejection(draw_index, options_.max_proposals, StreamPurpose::kTruncatedDraw);
       break;
     case SamplingMode::kLinear:
       r = sample_linear(draw_index, detail);
+      break;
+    case SamplingMode::kAuto:
+      r = sample_auto(draw_index);
       break;
   }
   totals_ += r.counters;
@@ -283,14 +322,61 @@ ActionReport CensoredSampler::sample(std::uint64_t draw_index, LinearActionDetai
   return r;
 }
 
-ActionReport CensoredSampler::sample_rejection(std::uint64_t draw_index) {
+ActionReport CensoredSampler::sample_auto(std::uint64_t draw_index) {
+  const std::int64_t t0 = steady_us();
+  const std::string key = shape_key(query_);
+  std::int64_t k = options_.auto_rejection_draws;
+  if (k < 0) {
+    std::lock_guard<std::mutex> lock(auto_costs_mutex());
+    const AutoCosts& c = auto_costs()[key];
+    if (c.tree_n > 0 && c.rejection_n > 0) {
+      const double ratio = 0.5 * (c.tree_us / c.tree_n) / (c.rejection_us / c.rejection_n);
+      k = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::ceil(ratio)), kAutoMinDraws,
+                                   kAutoMaxDraws);
+    } else {
+      k = kAutoPriorDraws;
+    }
+  }
+  ActionReport r;
+  const std::int64_t before = proposals_;
+  if (k > 0) r = sample_rejection(draw_index, k, StreamPurpose::kAutoRejection);
+  const std::int64_t used = proposals_ - before;
+  const std::int64_t t1 = steady_us();
+  const bool served =
+      k > 0 && r.outcome == SampleOutcome::kAction && r.source == ActionSource::kRejection;
+  if (!served) {
+    SampleCounters spent = k > 0 ? r.counters : SampleCounters{};
+    if (!walk_) make_walk(options_);
+    r = walk_->sample(draw_index);
+    spent.microseconds = 0.0;
+    r.counters += spent;
+  }
+  const std::int64_t t2 = steady_us();
+  r.counters.microseconds = static_cast<double>(t2 - t0);
+  r.rejection_draws = k;
+  {
+    std::lock_guard<std::mutex> lock(auto_costs_mutex());
+    AutoCosts& c = auto_costs()[key];
+    if (used > 0) {
+      c.rejection_us += static_cast<double>(t1 - t0);
+      c.rejection_n += static_cast<double>(used);
+    }
+    if (!served) {
+      c.tree_us += static_cast<double>(t2 - t1);
+      c.tree_n += 1.0;
+    }
+  }
+  return r;
+}
+
+ActionReport CensoredSampler::sample_rejection(std::uint64_t draw_index, std::int64_t max_proposals,
+                                               StreamPurpose purpose) {
   const std::int64_t t0 = steady_us();
   const std::int64_t deadline =
-      options_.time_limit_ms > 0.0
+      options_.time_limit_ms > 0.0 && options_.mode == SamplingMode::kRejection
           ? t0 + static_cast<std::int64_t>(std::ceil(options_.time_limit_ms * 1000.0))
           : 0;
-  RandomStream rng(options_.seed,
-                   derive_stream(StreamPurpose::kTruncatedDraw, query_index_, draw_index));
+  RandomStream rng(options_.seed, derive_stream(purpose, query_index_, draw_index));
   const Network& f = *query_.cost;
   const double C = query_.limit;
   ActionReport r;
@@ -304,8 +390,9 @@ ActionReport CensoredSampler::sample_rejection(std::uint64_t draw_index) {
   // products when it is small. The accepted draw is the first safe one in sequence order.
   int block = 1;
   while (true) {
-    if (used >= options_.max_proposals) {
+    if (used >= max_proposals) {
       r.outcome = SampleOutcome::kBudget;
+      r.source = ActionSource::kNone;
       break;
     }
     if (deadline != 0 && steady_us() >= deadline && best_unsafe.size() > 0) {
@@ -315,7 +402,7 @@ ActionReport CensoredSampler::sample_rejection(std::uint64_t draw_index) {
       r.cost = best_unsafe_cost;
       break;
     }
-    const int n = static_cast<int>(std::min<std::int64_t>(block, options_.max_proposals - used));
+    const int n = static_cast<int>(std::min<std::int64_t>(block, max_proposals - used));
     box_->draw(rng, n, X, box_proposals);
     r.counters.draws += n;
     const Eigen::MatrixXd costs = f.forward_batch(X);
@@ -424,7 +511,7 @@ QueryResult sample_query(const Query& query, const CensoredSamplerOptions& optio
   result.stats = sampler.stats();
   for (const ActionReport& r : result.actions)
     if (r.outcome != SampleOutcome::kAction) result.stats.outcome = r.outcome;
-  if (options.mode == SamplingMode::kRejection) {
+  if (options.mode == SamplingMode::kRejection || options.mode == SamplingMode::kAuto) {
     // The same normaliser estimate (over all of the query's proposals) for every action.
     const double log_z = result.stats.safe_proposals > 0
                              ? result.stats.log_box_mass +
@@ -437,6 +524,43 @@ QueryResult sample_query(const Query& query, const CensoredSamplerOptions& optio
   }
   result.stats.microseconds = static_cast<double>(steady_us() - t0);
   return result;
+}
+
+QueryResult sample_query_fresh(const Query& query, const CensoredSamplerOptions& options,
+                               std::uint64_t first_index) {
+  const std::int64_t t0 = steady_us();
+  QueryResult result;
+  CensoredSamplerOptions one = options;
+  one.count = 1;
+  for (int i = 0; i < options.count; ++i) {
+    QueryResult r = sample_query(query, one, first_index + static_cast<std::uint64_t>(i));
+    // Each action's time includes its sampler's construction (the tree's root).
+    r.actions[0].counters.microseconds = r.stats.microseconds;
+    if (i == 0) {
+      result.stats = r.stats;
+    } else {
+      QueryStats& s = result.stats;
+      s.totals += r.stats.totals;
+      s.fallbacks += r.stats.fallbacks;
+      s.unsafe_actions += r.stats.unsafe_actions;
+      s.proposals += r.stats.proposals;
+      s.safe_proposals += r.stats.safe_proposals;
+      if (r.stats.tree) s.tree = r.stats.tree;
+      if (r.stats.outcome != SampleOutcome::kAction) s.outcome = r.stats.outcome;
+    }
+    const bool stop = r.actions.back().outcome != SampleOutcome::kAction;
+    result.actions.push_back(std::move(r.actions[0]));
+    if (!r.linear.empty()) result.linear.push_back(std::move(r.linear[0]));
+    if (stop) break;
+  }
+  result.stats.query_index = first_index;
+  result.stats.microseconds = static_cast<double>(steady_us() - t0);
+  return result;
+}
+
+std::vector<QueryResult> censor(std::span<const Query> queries,
+                                const CensoredSamplerOptions& options) {
+  return sample_batch(queries, options);
 }
 
 std::vector<QueryResult> sample_batch(std::span<const Query> queries,
@@ -493,6 +617,7 @@ json action_report_json(const ActionReport& r, double limit) {
             {"path", r.path},
             {"path_probability", json_number(std::exp(r.log_path_probability))},
             {"log_path_probability", json_number(r.log_path_probability)}};
+  if (r.rejection_draws >= 0) j["rejection_draws"] = r.rejection_draws;
   j.update(counters_json(r.counters));
   return j;
 }
@@ -554,12 +679,13 @@ json query_result_json(const QueryResult& r, double limit) {
     stats["safe_mass"] = safe_mass_json(s.tree->interval);
     stats["tree"] = constellation_summary_json(*s.tree);
   }
-  if (s.mode == SamplingMode::kRejection || s.mode == SamplingMode::kLinear) {
+  if (s.mode == SamplingMode::kRejection || s.mode == SamplingMode::kLinear ||
+      s.mode == SamplingMode::kAuto) {
     stats["proposals"] = s.proposals;
     stats["log_box_mass"] = json_number(s.log_box_mass);
     stats["box_sampler"] = s.box_sampler;
   }
-  if (s.mode == SamplingMode::kRejection) {
+  if (s.mode == SamplingMode::kRejection || s.mode == SamplingMode::kAuto) {
     stats["safe_proposals"] = s.safe_proposals;
     // p̂ = safe / proposals estimates P(safe | I); its binomial standard error alongside.
     const double n = static_cast<double>(s.proposals);

@@ -27,12 +27,6 @@ bool contains_name(const std::vector<std::string>& names, const std::string& nam
   return std::find(names.begin(), names.end(), name) != names.end();
 }
 
-std::string default_estimator_name(int d) {
-  if (d == 1) return "exact-1d";
-  if (d == 2) return "exact-2d";
-  return "tilting";
-}
-
 // Largest violation of P's constraints at x (≤ 0 inside), in units of each row's scale.
 double violation(const Polytope& P, const Eigen::Ref<const Eigen::VectorXd>& x) {
   double v = -kInf;
@@ -170,7 +164,7 @@ Constellation::Constellation(std::shared_ptr<const Network> cost, Gaussian polic
                     "network has {} outputs)",
                     options_.output, net_->output_size()));
   const std::string est =
-      options_.estimator.empty() ? default_estimator_name(d) : options_.estimator;
+      options_.estimator.empty() ? default_tree_estimator(d) : options_.estimator;
   estimator_ = make_mass_estimator(est, options_.estimator_options);
   if (!estimator_->supports_dimension(d))
     throw InvalidInput(fmt::format(

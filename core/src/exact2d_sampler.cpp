@@ -54,8 +54,8 @@ const Rule<8>& rule8() {
 }  // namespace
 
 SliceMarginal2d::SliceMarginal2d(const Eigen::MatrixXd& B, const Eigen::VectorXd& lower,
-                                 const Eigen::VectorXd& upper)
-    : z1_lo_(-kInf), z1_hi_(kInf), log_mass_(-kInf) {
+                                 const Eigen::VectorXd& upper, Exact2dDraw method)
+    : z1_lo_(-kInf), z1_hi_(kInf), log_mass_(-kInf), method_(method) {
   assert(B.cols() == 2 && lower.size() == B.rows() && upper.size() == B.rows());
   for (Eigen::Index i = 0; i < B.rows(); ++i) {
     const double b1 = B(i, 0), b2 = B(i, 1), l = lower[i], u = upper[i];
@@ -143,7 +143,9 @@ SliceMarginal2d::SliceMarginal2d(const Eigen::MatrixXd& B, const Eigen::VectorXd
   hi = std::max(hi, best_x);
   double x1 = hi - kPhi * (hi - lo), x2 = lo + kPhi * (hi - lo);
   double f1 = log_density(x1), f2 = log_density(x2);
-  for (int it = 0; it < 120 && hi - lo > 1e-13 * (1.0 + std::abs(lo)); ++it) {
+  // The envelope only needs a point near the mode (its tangent is then nearly flat).
+  const double mode_tol = method_ == Exact2dDraw::kTable ? 1e-13 : 1e-9;
+  for (int it = 0; it < 120 && hi - lo > mode_tol * (1.0 + std::abs(lo)); ++it) {
     if (f1 < f2) {
       lo = x1;
       x1 = x2;
@@ -165,7 +167,19 @@ SliceMarginal2d::SliceMarginal2d(const Eigen::MatrixXd& B, const Eigen::VectorXd
     log_max = best_lf;
   }
   log_max_ = log_max;
+  if (method_ == Exact2dDraw::kEnvelope) {
+    if (build_envelope(mode)) {
+      log_mass_ = std::numeric_limits<double>::quiet_NaN();
+      empty_ = false;
+      return;
+    }
+    method_ = Exact2dDraw::kTable;  // rounding broke the envelope: the table is always valid
+  }
+  build_table(mode, breaks);
+}
 
+void SliceMarginal2d::build_table(double mode, const std::vector<double>& breaks) {
+  const double log_max = log_max_;
   // Cut points where log f = log f_max − kCut (bisection on each side of the mode).
   const double target = log_max - kCut;
   const double R2 = std::sqrt(-2.0 * (target + kLogSqrt2Pi));
@@ -208,6 +222,123 @@ double SliceMarginal2d::log_density(double z1) const {
   slice(z1, &a, &b);
   if (!(a < b)) return -kInf;
   return log_normal_pdf(z1) + log_normal_interval(a, b);
+}
+
+double SliceMarginal2d::log_density_slope(double z1, double* slope) const {
+  *slope = 0.0;
+  if (!(z1 >= z1_lo_ && z1 <= z1_hi_)) return -kInf;
+  double a = -kInf, b = kInf, da = 0.0, db = 0.0;
+  for (const Line& l : lower_lines_)
+    if (const double v = l.c0 + l.c1 * z1; v > a) {
+      a = v;
+      da = l.c1;
+    }
+  for (const Line& l : upper_lines_)
+    if (const double v = l.c0 + l.c1 * z1; v < b) {
+      b = v;
+      db = l.c1;
+    }
+  if (!(a < b)) return -kInf;
+  const double log_z = log_normal_interval(a, b);
+  // d/dz1 log(Φ(b) − Φ(a)) = (φ(b) b' − φ(a) a') / (Φ(b) − Φ(a)), ratios taken in log space.
+  double d = -z1;
+  if (std::isfinite(b)) d += db * std::exp(log_normal_pdf(b) - log_z);
+  if (std::isfinite(a)) d -= da * std::exp(log_normal_pdf(a) - log_z);
+  *slope = d;
+  return log_normal_pdf(z1) + log_z;
+}
+
+bool SliceMarginal2d::build_envelope(double mode) {
+  // Tangent points: the mode and, on each side with room, the point where log f has fallen by
+  // between 1/4 and 1 (halving from 1: the marginal's scale is at most 1, curvature ≥ 1).
+  struct Tangent {
+    double at, value, slope;
+  };
+  std::vector<Tangent> t;
+  auto tangent = [&](double z) {
+    double s;
+    const double v = log_density_slope(z, &s);
+    if (std::isfinite(v) && std::isfinite(s)) t.push_back({z, v, s});
+  };
+  auto side_point = [&](double dir, double end) {
+    double step = 1.0;
+    if (std::isfinite(end)) step = std::min(step, 0.999 * std::abs(end - mode));
+    for (int it = 0; it < 60 && step > 1e-12 * (1.0 + std::abs(mode)); ++it, step *= 0.5) {
+      const double z = mode + dir * step;
+      const double v = log_density(z);
+      if (std::isfinite(v) && v >= log_max_ - 1.0) {
+        tangent(z);
+        return;
+      }
+    }
+  };
+  side_point(-1.0, support_lo_);
+  tangent(mode);
+  side_point(1.0, support_hi_);
+  if (t.empty()) return false;
+  std::sort(t.begin(), t.end(), [](const Tangent& p, const Tangent& q) { return p.at < q.at; });
+  // Pieces: tangent i on [z_{i−1}, z_i], z_i where tangents i and i+1 cross (concavity: slopes
+  // decrease, so the crossing lies between the points).
+  pieces_.clear();
+  double from = support_lo_;
+  for (size_t i = 0; i < t.size(); ++i) {
+    double to = support_hi_;
+    if (i + 1 < t.size()) {
+      const Tangent &p = t[i], &q = t[i + 1];
+      const double ds = p.slope - q.slope;
+      to = ds > 1e-300 ? (q.value - p.value + p.slope * p.at - q.slope * q.at) / ds
+                       : 0.5 * (p.at + q.at);
+      to = std::clamp(to, p.at, q.at);
+    }
+    if (to > from) pieces_.push_back({from, to, t[i].at, t[i].value, t[i].slope, 0.0});
+    from = std::max(from, to);
+  }
+  // Piece masses ∫ exp(value + slope (z − at)) over [from, to], in log space from the piece's
+  // highest end; an infinite end needs a slope decaying towards it.
+  double top = -kInf;
+  for (Piece& p : pieces_) {
+    const double w = p.to - p.from;
+    const double s = p.slope;
+    if ((s >= 0.0 && !std::isfinite(p.to)) || (s <= 0.0 && !std::isfinite(p.from))) return false;
+    const double peak_at = s > 0.0 ? p.to : p.from;
+    const double peak = p.value + s * (peak_at - p.at);
+    const double sw = std::abs(s) * w;
+    p.log_mass =
+        sw < 1e-12 ? peak + std::log(w) : peak + std::log(-std::expm1(-sw)) - std::log(std::abs(s));
+    if (!std::isfinite(p.log_mass)) return false;
+    top = std::max(top, p.log_mass);
+  }
+  if (pieces_.empty()) return false;
+  piece_cdf_.resize(pieces_.size());
+  double c = 0.0;
+  for (size_t i = 0; i < pieces_.size(); ++i)
+    piece_cdf_[i] = c += std::exp(pieces_[i].log_mass - top);
+  envelope_log_mass_ = top + std::log(c);
+  for (double& v : piece_cdf_) v /= c;
+  return true;
+}
+
+double SliceMarginal2d::envelope_draw(RandomStream& rng) const {
+  for (;;) {
+    const double u = rng.uniform();
+    size_t j = static_cast<size_t>(std::upper_bound(piece_cdf_.begin(), piece_cdf_.end(), u) -
+                                   piece_cdf_.begin());
+    j = std::min(j, pieces_.size() - 1);
+    const Piece& p = pieces_[j];
+    // Distance r from the piece's highest end, density ∝ exp(−|s| r) on [0, w].
+    const double w = p.to - p.from, as = std::abs(p.slope), v = rng.uniform();
+    const double r = as * w < 1e-12 ? v * w : -std::log1p(v * std::expm1(-as * w)) / as;
+    const double z = p.slope > 0.0 ? p.to - r : p.from + r;
+    if (!(z >= p.from && z <= p.to)) continue;  // rounding at an end: draw again
+    const double log_h = p.value + p.slope * (z - p.at);
+    const double log_f = log_density(z);
+    if (std::log(rng.uniform()) <= log_f - log_h) return z;
+  }
+}
+
+double SliceMarginal2d::envelope_log_mass() const {
+  return method_ == Exact2dDraw::kEnvelope && !empty_ ? envelope_log_mass_
+                                                      : std::numeric_limits<double>::quiet_NaN();
 }
 
 double SliceMarginal2d::scaled_density(double z1) const {
@@ -304,6 +435,7 @@ void SliceMarginal2d::tabulate(double lo, double hi, const std::vector<double>& 
 }
 
 double SliceMarginal2d::cdf(double z1) const {
+  if (method_ != Exact2dDraw::kTable) return std::numeric_limits<double>::quiet_NaN();
   if (empty_) return 0.0;
   if (z1 <= knots_.front()) return 0.0;
   if (z1 >= knots_.back()) return 1.0;
@@ -314,6 +446,14 @@ double SliceMarginal2d::cdf(double z1) const {
 
 Eigen::Vector2d SliceMarginal2d::sample(RandomStream& rng) const {
   assert(!empty_);
+  if (method_ == Exact2dDraw::kEnvelope) {
+    for (;;) {
+      const double x = envelope_draw(rng);
+      double a, b;
+      slice(x, &a, &b);
+      if (a < b) return {x, sample_truncated_standard_normal(a, b, rng)};
+    }
+  }
   const double total = cumulative_.back();
   const size_t cells = knots_.size() - 1;
   for (;;) {
@@ -360,7 +500,8 @@ Eigen::Vector2d SliceMarginal2d::sample(RandomStream& rng) const {
   }
 }
 
-Exact2dSampler::Exact2dSampler(SamplerOptions options) : TruncatedSampler(options) {
+Exact2dSampler::Exact2dSampler(SamplerOptions options, Exact2dDraw method)
+    : TruncatedSampler(options), method_(method) {
   if (const std::string why = options.validate(); !why.empty())
     throw InvalidInput("sampler options: " + why);
 }
@@ -370,7 +511,7 @@ TruncatedDraws Exact2dSampler::sample(const Gaussian& g, const LinearConstraints
   validate_sampler_input(name(), g, region, n);
   if (!supports_dimension(g.dim()))
     throw InvalidInput(
-        fmt::format("exact-2d: needs d = 1 or d = 2, the region has d = {}", g.dim()));
+        fmt::format("{}: needs d = 1 or d = 2, the region has d = {}", name(), g.dim()));
   TruncatedDraws out;
   const int d = g.dim();
   out.draws.resize(d, 0);
@@ -405,7 +546,7 @@ TruncatedDraws Exact2dSampler::sample(const Gaussian& g, const LinearConstraints
       out.draws.col(i) = g.from_white(z);
     }
   } else {
-    const SliceMarginal2d marginal(w.A, w.lower, w.upper);
+    const SliceMarginal2d marginal(w.A, w.lower, w.upper, method_);
     if (marginal.empty()) {
       out.status = SampleStatus::kEmpty;
       out.draws.resize(d, 0);

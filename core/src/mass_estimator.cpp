@@ -1,6 +1,5 @@
 #include "constellation/mass_estimator.hpp"
 
-
 #include <fmt/format.h>
 
 #include <cassert>
@@ -24,6 +23,8 @@ std::string_view to_string(ErrorKind k) {
       return "standard-error";
     case ErrorKind::kThreeSigma:
       return "three-sigma";
+    case ErrorKind::kUpperBound:
+      return "upper-bound";
   }
   return "unknown";
 }
@@ -121,6 +122,9 @@ const std::vector<Registration>& registry() {
       {"tilting", make_tilting_estimator,
        "Botev (2017) minimax tilting, extended to m > d (tilting.hpp); importance sampling with "
        "relative error, upper bound exp(psi*); error = standard error"},
+      {"tilting-bound", make_tilting_bound_estimator,
+       "the minimax-tilting upper bound exp(psi*) without sampling (a certified bound, not an "
+       "estimate: the weights of the walk's bound-trials law)"},
   };
   return table;
 }
@@ -154,6 +158,12 @@ std::string default_mass_estimator(int d) {
   if (d == 1) return "exact-1d";
   if (d == 2) return "exact-2d";
   return "genz";
+}
+
+std::string default_tree_estimator(int d, bool bounds) {
+  if (d == 1) return "exact-1d";
+  if (d == 2) return "exact-2d";
+  return bounds ? "tilting-bound" : "tilting";
 }
 
 }  // namespace constellation

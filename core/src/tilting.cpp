@@ -1205,6 +1205,41 @@ std::unique_ptr<MassEstimator> make_tilting_estimator(const EstimatorOptions& op
   return std::make_unique<TiltingEstimator>(options);
 }
 
+MassEstimate TiltingBoundEstimator::estimate_impl(const Gaussian& g,
+                                                  const LinearConstraints& region,
+                                                  RandomStream& /*rng*/, const WarmStart* warm,
+                                                  std::shared_ptr<const WarmStart>* setup) const {
+  std::shared_ptr<const TiltingSetup> own;
+  const auto* s = dynamic_cast<const TiltingSetup*>(warm);
+  if (!(s && s->matches(g, region))) {
+    own = prepare_tilting(g, region, tilting_options(), warm);
+    s = own.get();
+  }
+  MassEstimate e;
+  e.iterations = s->newton_iterations + s->fallback_iterations;
+  if (s->is_empty()) {
+    e.status = MassStatus::kEmpty;
+  } else {
+    e.log_upper_bound = s->psi_star;
+    e.log_probability = std::min(0.0, s->psi_star);
+    e.probability = std::exp(e.log_probability);
+    if (s->pivots <= 1) {
+      e.error_kind = ErrorKind::kRounding;  // one group: the exact interval mass
+    } else {
+      e.error_kind = ErrorKind::kUpperBound;
+      e.error = e.probability;
+      e.relative_error = 1.0;
+    }
+  }
+  if (setup)
+    *setup = own ? std::shared_ptr<const WarmStart>(own) : std::make_shared<const TiltingSetup>(*s);
+  return e;
+}
+
+std::unique_ptr<MassEstimator> make_tilting_bound_estimator(const EstimatorOptions& options) {
+  return std::make_unique<TiltingBoundEstimator>(options);
+}
+
 TiltingSampler::TiltingSampler(SamplerOptions options, TiltingOptions tilting)
     : TruncatedSampler(options), tilting_(tilting) {
   if (const std::string why = options.validate(); !why.empty())

@@ -16,16 +16,18 @@ namespace constellation {
 
 std::string_view to_string(SampleStatus s) {
   switch (s) {
-    case SampleStatus::kOk: return "ok";
-    case SampleStatus::kEmpty: return "empty";
-    case SampleStatus::kBudgetExhausted: return "budget-exhausted";
+    case SampleStatus::kOk:
+      return "ok";
+    case SampleStatus::kEmpty:
+      return "empty";
+    case SampleStatus::kBudgetExhausted:
+      return "budget-exhausted";
   }
   return "unknown";
 }
 
 std::string SamplerOptions::validate() const {
-  if (max_proposals < 1)
-    return fmt::format("max_proposals must be >= 1 (got {})", max_proposals);
+  if (max_proposals < 1) return fmt::format("max_proposals must be >= 1 (got {})", max_proposals);
   if (gibbs_burn_in < 0) return fmt::format("gibbs_burn_in must be >= 0 (got {})", gibbs_burn_in);
   if (gibbs_thin < 1) return fmt::format("gibbs_thin must be >= 1 (got {})", gibbs_thin);
   return {};
@@ -33,7 +35,8 @@ std::string SamplerOptions::validate() const {
 
 void validate_sampler_input(std::string_view sampler, const Gaussian& g,
                             const LinearConstraints& region, int n) {
-  if (n < 0) throw InvalidInput(fmt::format("{}: number of draws must be >= 0 (got {})", sampler, n));
+  if (n < 0)
+    throw InvalidInput(fmt::format("{}: number of draws must be >= 0 (got {})", sampler, n));
   region.validate(fmt::format("{}: region", sampler));
   if (region.dim() != g.dim())
     throw InvalidInput(fmt::format("{}: region has dimension {} but the Gaussian has {}", sampler,
@@ -85,6 +88,10 @@ const std::vector<std::pair<std::string, SamplerFactory>>& sampler_table() {
   static const std::vector<std::pair<std::string, SamplerFactory>> table = {
       {"tilting", [](const SamplerOptions& o) { return std::make_unique<TiltingSampler>(o); }},
       {"exact-2d", [](const SamplerOptions& o) { return std::make_unique<Exact2dSampler>(o); }},
+      {"envelope-2d",
+       [](const SamplerOptions& o) {
+         return std::make_unique<Exact2dSampler>(o, Exact2dDraw::kEnvelope);
+       }},
       {"rejection", [](const SamplerOptions& o) { return std::make_unique<RejectionSampler>(o); }},
       {"gibbs", [](const SamplerOptions& o) { return std::make_unique<GibbsSampler>(o); }},
   };

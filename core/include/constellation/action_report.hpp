@@ -1,5 +1,6 @@
-// What every censored sampler returns with each action (docs/design.md §3 "Report with every action",
-// README "Per-action report"), so that callers, the CLI and benchmarks read the same numbers.
+// What every censored sampler returns with each action (docs/design.md §3 "Report with every
+// action", README "Per-action report"), so that callers, the CLI and benchmarks read the same
+// numbers.
 #pragma once
 
 #include <Eigen/Core>
@@ -18,6 +19,7 @@ enum class ActionSource {
   kFallback,       // time limit reached: the least-unsafe cached draw (UNSAFE, flagged)
   kRejection,      // rejection sampling from N on the root box
   kLinear,         // Dalal et al.'s linear safety layer projection
+  kNone,           // no action (outcome kNoSafeAction or kBudget)
 };
 std::string_view to_string(ActionSource s);
 
@@ -52,6 +54,8 @@ struct ActionReport {
   double log_path_probability = 0.0;
   // Log-density of the action under the law the sampler used at that moment (docs/design.md §3).
   double log_density = std::numeric_limits<double>::quiet_NaN();
+  // auto mode: the rejection draws tried before the tree (k); −1 in the other modes.
+  std::int64_t rejection_draws = -1;
   SampleCounters counters;
 };
 

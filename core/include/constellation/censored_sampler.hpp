@@ -8,6 +8,18 @@
 //   exact      resolve the tree first, then walk: exactly π (node budget → kBudget).
 //   rejection  draw from N on I, keep the first draw with f ≤ C: exactly π, the ground truth and
 //              the baseline. A proposal budget gives outcome kBudget.
+//   auto       docs/design.md §3.6, the front end a training loop should call: k rejection draws
+//              from N on I (from their own stream), and if none is safe the walk with an exact
+//              law (bound-trials, or exact-trials when `law` says so) on the query's tree.
+//              Both stages are exact and independent, so the action's law is exactly π. k is
+//              chosen online (ski rental): k = ⌈½ T_tree / c_rej⌉ clamped to [16, 10⁶], T_tree
+//              the running mean time of a tree-served action and c_rej that of one rejection
+//              proposal, measured per network shape in this process (256 until a tree action
+//              has been timed). Spending at most half the tree's expected time on rejection
+//              keeps auto within 1.5× of the tree when the safe mass is small, and close to
+//              rejection when it is large. ActionReport::source says which path served
+//              (rejection, or a tree source) and rejection_draws the k used. Because k depends
+//              on timing, set auto_rejection_draws for bit-reproducible runs.
 //   linear     Dalal et al. (2018)'s linear safety layer (linear_safety_layer.hpp): draw a from N
 //              on I and project it onto the model's safe half-space. NOT π: the model may be wrong
 //              (the seed paper's point), so the action may be unsafe under f; each action carries
@@ -60,8 +72,8 @@ namespace constellation {
 
 class WalkSampler;
 
-enum class SamplingMode { kWalk, kExact, kRejection, kLinear };
-std::string_view to_string(SamplingMode m);  // "walk", "exact", "rejection", "linear"
+enum class SamplingMode { kWalk, kExact, kRejection, kLinear, kAuto };
+std::string_view to_string(SamplingMode m);  // "walk", "exact", "rejection", "linear", "auto"
 // Throws InvalidInput naming `option` and the known names.
 SamplingMode sampling_mode_from_string(std::string_view name, const std::string& option = "mode");
 std::vector<std::string> sampling_mode_names();
@@ -88,9 +100,12 @@ struct CensoredSamplerOptions {
   // k ≥ 0: k at each of the three.
   int opportunistic = -1;
   // walk: the walk's law at unexpanded nodes (walk_sampler.hpp, WalkLaw): "algorithm1" (the
-  // paper's, the default) or "exact-trials" (exact censoring at every tree state). Under
-  // exact-trials an explicit `opportunistic` applies to the root only.
+  // paper's, the default), "exact-trials" or "bound-trials" (exact censoring at every tree
+  // state; docs/design.md §3.5). Under the trial laws an explicit `opportunistic` applies to
+  // the root only. auto: its tree stage uses bound-trials unless this is "exact-trials".
   std::string law = "algorithm1";
+  // auto: rejection draws before the tree; −1: chosen online (see the top).
+  std::int64_t auto_rejection_draws = -1;
   std::int64_t node_budget = 2'000'000;
   // OpenMP threads for sample_batch; 0: the OpenMP default (omp_get_max_threads()).
   int threads = 0;
@@ -166,7 +181,10 @@ class CensoredSampler {
  private:
   struct BoxSampler;
   Eigen::VectorXd draw_in_box(RandomStream& rng, SampleCounters& c);
-  ActionReport sample_rejection(std::uint64_t draw_index);
+  ActionReport sample_rejection(std::uint64_t draw_index, std::int64_t max_proposals,
+                                StreamPurpose purpose);
+  ActionReport sample_auto(std::uint64_t draw_index);
+  void make_walk(const CensoredSamplerOptions& o);
   ActionReport sample_linear(std::uint64_t draw_index, LinearActionDetail* detail);
   double rejection_log_normaliser() const;
 
@@ -190,11 +208,28 @@ class CensoredSampler {
 QueryResult sample_query(const Query& query, const CensoredSamplerOptions& options,
                          std::uint64_t query_index = 0);
 
+// options.count actions of one query, each on a fresh sampler (a new tree) with its own
+// streams: action i is action 0 of sample_query(query, options, first_index + i). What a
+// training loop pays per environment step; stats sum the work and keep the last tree.
+QueryResult sample_query_fresh(const Query& query, const CensoredSamplerOptions& options,
+                               std::uint64_t first_index = 0);
+
 // sample_query(queries[q], options, q) for every q, in parallel over queries with OpenMP
 // (options.threads). Bit-identical for any thread count (see the top). An InvalidInput thrown
 // by one query is rethrown (the lowest index first) after every thread has finished.
 std::vector<QueryResult> sample_batch(std::span<const Query> queries,
                                       const CensoredSamplerOptions& options);
+
+// The batch API a training loop calls once per environment step (one query per environment,
+// `count` actions each): sample_batch with mode auto by default (exact in law, the faster of
+// rejection and the tree chosen online).
+inline CensoredSamplerOptions censor_defaults() {
+  CensoredSamplerOptions o;
+  o.mode = SamplingMode::kAuto;
+  return o;
+}
+std::vector<QueryResult> censor(std::span<const Query> queries,
+                                const CensoredSamplerOptions& options = censor_defaults());
 
 // JSON forms used by the CLI (`sample`, `mass`) and the studies. Non-finite numbers go through
 // json_number(). An action entry: action, cost, safe (cost ≤ limit), outcome, source,

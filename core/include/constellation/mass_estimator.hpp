@@ -8,6 +8,8 @@
 //             Genz's reduction (rows grouped by last non-zero column after triangularisation),
 //             d − 1 integration dimensions; error = 3 × standard error over shifts.
 //   tilting   Botev (2017) minimax tilting, extended to m > d (see tilting.hpp).
+//   tilting-bound  the same saddle point without sampling: the certified upper bound exp(ψ*)
+//             (error kind kUpperBound); the weights of the walk's bound-trials law.
 //
 // Every estimate carries its log-probability (finite far below the smallest double), an error
 // of a stated kind, and the work done. Estimators are stateless and thread-safe: randomness
@@ -37,6 +39,9 @@ enum class ErrorKind {
   kRounding,       // exact method: `error` bounds the floating-point/quadrature error (absolute)
   kStandardError,  // Monte Carlo: `error` is one standard error of `probability`
   kThreeSigma,     // QMC/IS: `error` is 3 standard errors over randomisations
+  // A certified upper bound, not an estimate (tilting-bound): the mass lies in [0, value];
+  // `error` = the value.
+  kUpperBound,
 };
 std::string_view to_string(ErrorKind k);
 
@@ -130,7 +135,13 @@ struct MassEstimatorInfo {
 };
 std::vector<MassEstimatorInfo> mass_estimator_descriptions();
 
-// The default estimator for dimension d: exact-1d (d = 1), exact-2d (d = 2), genz otherwise.
+// The default estimator for dimension d, stated once here:
+//   default_mass_estimator   one mass (`prob`): exact-1d (d = 1), exact-2d (d = 2), genz.
+//   default_tree_estimator   the constellation's nodes (walk, exact, mass, leaves): exact-1d,
+//                            exact-2d, else tilting (its set-up warm-starts the children and
+//                            the tilting sampler); under the walk's bound-trials law
+//                            (`bounds` true) tilting-bound for d ≥ 3.
 std::string default_mass_estimator(int d);
+std::string default_tree_estimator(int d, bool bounds = false);
 
 }  // namespace constellation

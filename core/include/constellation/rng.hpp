@@ -32,6 +32,7 @@ enum class StreamPurpose : std::uint64_t {
   kOpportunistic = 4,   // opportunistic draws at walk nodes
   kVerify = 5,          // ground-truth Monte Carlo in verify/
   kCaseGeneration = 6,  // random networks and cases
+  kAutoRejection = 7,   // the rejection phase of auto mode (independent of the tree's streams)
 };
 
 // A stream id from a purpose and up to two user-level indices (e.g. query, draw). Distinct

@@ -235,6 +235,24 @@ class TiltingEstimator : public MassEstimator {
 // The factory entry of the "tilting" estimator (mass_estimator.cpp's table).
 std::unique_ptr<MassEstimator> make_tilting_estimator(const EstimatorOptions& options);
 
+// The "tilting-bound" estimator: the set-up only, no sampling. log_probability =
+// log_upper_bound = ψ* (error kind kUpperBound; for one group the exact interval mass, kind
+// kRounding). Paired with the tilted proposal (TiltingSampler) it gives N(x)1[x ∈ t]/g(x) ≤
+// exp(ψ*) for every x (docs/design.md §3.5), provided the saddle point was solved (solve ≠
+// kNotConverged; otherwise a proposal may exceed the bound, counted as a bound violation).
+class TiltingBoundEstimator : public TiltingEstimator {
+ public:
+  explicit TiltingBoundEstimator(EstimatorOptions options = {}, TiltingOptions tilting = {})
+      : TiltingEstimator(std::move(options), tilting) {}
+  std::string_view name() const override { return "tilting-bound"; }
+
+ protected:
+  MassEstimate estimate_impl(const Gaussian& g, const LinearConstraints& region, RandomStream& rng,
+                             const WarmStart* warm,
+                             std::shared_ptr<const WarmStart>* setup) const override;
+};
+std::unique_ptr<MassEstimator> make_tilting_bound_estimator(const EstimatorOptions& options);
+
 // The "tilting" sampler: exact iid draws by accept–reject with the tilted proposal (accept
 // with probability exp(ψ(Y, μ*) − ψ*)). `warm` may be the set-up of this region (reused) or of
 // a parent (warm start). proposals/accepted count the accept–reject steps; a proposal whose

@@ -1,6 +1,8 @@
 // Draws from N(μ, Σ) truncated to a polytope {l ≤ A x ≤ u} (docs/design.md §4, last paragraph).
 // Names: "tilting" (Botev's exact accept-reject with the minimax-tilting proposal),
-// "exact-2d" (d ≤ 2, exact: inverse-CDF of the marginal then of the conditional), "rejection"
+// "exact-2d" (d ≤ 2, exact: inverse-CDF of the marginal then of the conditional), "envelope-2d"
+// (the same law with the marginal drawn by accept–reject from a tangent envelope: a small
+// set-up, for regions that serve few draws), "rejection"
 // (draw from N, keep those inside; the baseline), "gibbs" (Gibbs with general linear
 // constraints, Geweke 1991; MCMC, not iid: for comparison only).
 #pragma once

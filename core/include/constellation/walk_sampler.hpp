@@ -1,6 +1,6 @@
 // Censored sampling on a constellation (seed paper §3 "Censored Sampling with Constellations"
-// and Algorithm 1; docs/design.md §3.1–§3.2): draws actions x from the policy N(μ, Σ) restricted to the
-// root box I and censored to S = {x : f(x) ≤ C}. Target: π(x) ∝ N(x) 1[x ∈ I] 1[f(x) ≤ C].
+// and Algorithm 1; docs/design.md §3.1–§3.2): draws actions x from the policy N(μ, Σ) restricted to
+// the root box I and censored to S = {x : f(x) ≤ C}. Target: π(x) ∝ N(x) 1[x ∈ I] 1[f(x) ≤ C].
 //
 // Modes.
 //   walk   From the root: at a safe node draw x ~ N truncated to it; at a split choose a child
@@ -34,8 +34,9 @@
 //     w(v) = N(v ∩ S) and the figure is exact: it equals log π(x) = log N(x) − log N(I ∩ S),
 //     which is then also the law of the whole walk, with or without opportunistic draws.
 //   * kFallback: NaN (the least-unsafe selection has no density).
-//   * Under WalkLaw::kExactTrials the action's law is π; the figure (for a trial at an
-//     unexpanded node: log N(x) − log w(root)) is ≤ log π(x), with equality once resolved.
+//   * Under WalkLaw::kExactTrials and kBoundTrials the action's law is π; the figure (for a
+//     trial at a frontier node: log N(x) − log w(root)) is ≤ log π(x) (w(root) ≥ N(I ∩ S)),
+//     with equality once resolved with exact masses.
 // A frozen walk without opportunistic draws has the fixed-weight law
 //   q(x) = Σ_t [w(t)/w(root)] · N(x) 1[x ∈ t ∩ S] / N(t ∩ S)   over frontier nodes t,
 // computable from the frozen tree and exact safe masses (tests do that on enumerable networks);
@@ -69,6 +70,7 @@
 #include "constellation/action_report.hpp"
 #include "constellation/constellation.hpp"
 #include "constellation/query.hpp"
+#include "constellation/tilting.hpp"
 #include "constellation/truncated_sampler.hpp"
 
 namespace constellation {
@@ -80,7 +82,8 @@ WalkMode walk_mode_from_string(std::string_view name);
 
 // What the walk does at an unexpanded mixed node (walk mode).
 enum class WalkLaw {
-  // The paper's Algorithm 1 as docs/design.md §3.1 states it (the default): expand the node and go on
+  // The paper's Algorithm 1 as docs/design.md §3.1 states it (the default): expand the node and go
+  // on
   // down (restart only when dead mass is found; a mixed leaf's safe part is sampled without
   // restarting). Biased toward regions whose safe mass is over-estimated until the tree is
   // resolved.
@@ -92,17 +95,29 @@ enum class WalkLaw {
   // (up to the estimator's non-additivity; exact with exact-1d/exact-2d). Root draws are
   // trials too; interior draws are not (validate() rejects them); leaf splits restart.
   kExactTrials,
+  // Exact trials with bound weights (docs/design.md §3.5): every frontier node t (unexpanded or
+  // safe) weighs U_t, a certified upper bound of N(t) with a proposal g_t such that
+  // N(x)1[x ∈ t]/g_t(x) ≤ U_t (minimax tilting: U_t = exp(ψ*_t), the tree's estimator
+  // "tilting-bound"; with exact masses, d ≤ 2, U_t = N(t) and g_t = N truncated to t). A
+  // descent reaches t with probability U_t / Σ U, proposes Y ~ g_t and accepts it with
+  // probability N(Y)1[Y ∈ t]/(g_t(Y) U_t); a rejection restarts from the root. An accepted Y
+  // is N restricted to the live frontier, exactly; it is returned if f(Y) ≤ C, else t is
+  // expanded (children warm-started from t's saddle point) and the walk restarts. The action's
+  // law is π at every tree state, in every dimension, with no estimated mass anywhere. Root
+  // draws (root_draws, exact trials of N on I) are made on the first descent of each action
+  // only; interior draws are not trials (validate() rejects them).
+  kBoundTrials,
 };
 std::string_view to_string(WalkLaw l);
-// "algorithm1" or "exact-trials"; throws InvalidInput otherwise.
+// "algorithm1", "exact-trials" or "bound-trials"; throws InvalidInput otherwise.
 WalkLaw walk_law_from_string(std::string_view name);
+std::vector<std::string> walk_law_names();
 
 struct WalkOptions {
   WalkMode mode = WalkMode::kWalk;
   WalkLaw law = WalkLaw::kAlgorithm1;
   ConstellationOptions tree;  // splitting, estimator, bounder, budget, seed, query id
-  // Truncated-Gaussian sampler (truncated_sampler.hpp); empty: "exact-2d" for d ≤ 2,
-  // "tilting" otherwise.
+  // Truncated-Gaussian sampler (truncated_sampler.hpp); empty: default_walk_sampler().
   std::string sampler;
   SamplerOptions sampler_options;
   std::optional<double> time_limit_ms;  // per action; none: Las Vegas
@@ -133,6 +148,11 @@ struct WalkOptions {
   std::string validate() const;
 };
 
+// The truncated sampler used when WalkOptions::sampler is empty: for d ≤ 2 "envelope-2d" in
+// walk mode (a region serves few draws: small set-up) and "exact-2d" in exact mode (the
+// resolved tree's regions serve many draws: the table amortises); "tilting" for d ≥ 3.
+std::string default_walk_sampler(int d, WalkMode mode);
+
 class WalkSampler {
  public:
   // Builds the constellation of `query` with options.tree. Throws InvalidInput (options,
@@ -156,14 +176,48 @@ class WalkSampler {
   NodeId last_node() const { return last_node_; }
   // Work summed over every action so far.
   const SampleCounters& totals() const { return totals_; }
+  // bound-trials: proposals whose weight exceeded their node's bound exp(ψ*) (0 unless a
+  // saddle point was not solved; then those draws are not exact).
+  std::int64_t bound_violations() const { return bound_violations_; }
 
  private:
   struct Draw;
+  struct Descent {  // the position of the current descent
+    NodeId u = Constellation::root();
+    std::string path;
+    double log_path = 0.0;
+  };
+  void init_samplers();
+  Draw start_draw(std::uint64_t draw_index) const;
+  ActionReport finish(Draw& D, ActionReport r);
+  ActionReport no_action(Draw& D, SampleOutcome outcome);
+  ActionReport with_action(Draw& D, const Eigen::VectorXd& x, double cost, ActionSource src,
+                           NodeId v, const Descent& w);
+  // The one "evaluate draws, keep the first safe" loop: index of the first column of X with
+  // f ≤ C (its cost in *cost), every unsafe one before it recorded at u; −1 if none.
+  int first_safe(NodeId u, const Eigen::MatrixXd& X, Draw& D, double* cost);
+  Eigen::MatrixXd draw(NodeId u, int n, RandomStream& rng, Draw& D);
+  ActionReport fallback(Draw& D);
+  void maybe_freeze();
+  std::optional<ActionReport> resolve_for_exact(Draw& D);
+  ActionReport at_safe_node(Draw& D, const Descent& w);
+  std::optional<ActionReport> opportunistic(Draw& D, const Descent& w);
+  void choose_child(Draw& D, Descent& w);
+  std::optional<ActionReport> refine_after_trial(Draw& D, NodeId u);
+  std::optional<ActionReport> mass_trial(Draw& D, const Descent& w);
+  std::optional<ActionReport> bound_trial(Draw& D, const Descent& w);
+  std::optional<ActionReport> frozen_rejection(Draw& D, const Descent& w);
+  bool expand_and_continue(Draw& D, const Descent& w, bool* budget);
+
   Constellation tree_;
   WalkOptions options_;
   std::unique_ptr<TruncatedSampler> sampler_;
+  // bound-trials with bound weights: the tilting sampler limited to one proposal (one trial).
+  std::unique_ptr<TiltingSampler> trial_sampler_;
+  bool exact_masses_ = false;  // the tree's estimator is exact-1d/exact-2d
   NodeId last_node_ = kNoNode;
   SampleCounters totals_;
+  std::int64_t bound_violations_ = 0;
   bool exact_resolved_ = false;
 };
 
