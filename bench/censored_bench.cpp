@@ -17,6 +17,19 @@
 //                                    [--walk-sampler=tilting|exact-2d|rejection]
 //                                    [--benchmark_filter=REGEX] [--benchmark_min_time=0.2]
 // Every run checks its actions after the loop: a walk/exact/rejection action with f > C aborts.
+//
+// Fresh-tree targets (--fresh-targets): the first action on a new query per iteration (new
+// sampler, new tree, own streams), median over the iterations (counter median_us, manual
+// time), for rejection, walk (algorithm1), walk bound-trials and auto side by side in the same
+// run, on three networks per size: the shipped query and two seeded networks
+// (random_network(sizes, seed)) with their own states (N(0, I) from a seeded stream), policy
+// mean 0.1·(1, −1, …), std 0.5 (d = 2) or 0.3 (d = 12), box mean ± 3.5 std. C per level: d = 2
+// by bisection on the resolved tree's exact safe mass (within 10 %); d = 12 by Monte Carlo
+// quantile (10⁶ draws: levels ≥ 1e-4) or, below Monte Carlo reach (1e-6), from a Gaussian fit
+// of f's Monte Carlo law (an estimate: the rejection run's safe_fraction counter measures the
+// achieved mass). Run:
+//   bench_censored --fresh-targets [--nets=d2|d12] --benchmark_filter=fresh/
+// The summary table gives each target's verdict.
 // Rejection rows whose expected cost (1/P proposals × measured proposal time) exceeds 2 s per
 // action are skipped, and say so.
 #include <benchmark/benchmark.h>
@@ -32,6 +45,7 @@
 #include <vector>
 
 #include "constellation/censored_sampler.hpp"
+#include "constellation/network.hpp"
 #include "constellation/constellation.hpp"
 #include "constellation/normal.hpp"
 #include "constellation/query.hpp"
@@ -449,16 +463,214 @@ class TableReporter : public benchmark::ConsoleReporter {
   std::map<std::string, std::string> errors_;
 };
 
+
+// ------------------------------------------------------------------ fresh-tree targets
+
+struct FreshNet {
+  std::string name;  // "62x8x8x1/shipped"
+  std::string size;  // "62x8x8x1"
+  Query base;
+};
+
+Query seeded_query(const std::vector<int>& sizes, std::uint64_t seed, double sd) {
+  auto net = std::make_shared<const Network>(random_network(sizes, seed));
+  const int n_state = sizes.front() - (sizes.front() == 116 || sizes.front() == 72 ? 12 : 2);
+  const int n_action = sizes.front() - n_state;
+  RandomStream rng(seed, derive_stream(StreamPurpose::kCaseGeneration, 777));
+  Eigen::VectorXd state = rng.normal_vector(n_state);
+  Eigen::VectorXd mean(n_action);
+  for (int i = 0; i < n_action; ++i) mean[i] = i % 2 ? -0.1 : 0.1;
+  Gaussian policy(mean, Eigen::MatrixXd(Eigen::VectorXd::Constant(n_action, sd * sd).asDiagonal()));
+  return make_query(net, state, policy, std::nullopt, 0.0);
+}
+
+std::vector<FreshNet>& fresh_nets() {
+  static std::vector<FreshNet> n;
+  return n;
+}
+
+struct FreshLevel {
+  std::string net, size;
+  double target = 0.0, achieved = 0.0;
+  std::string how;
+  Query query;
+};
+std::vector<FreshLevel>& fresh_levels() {
+  static std::vector<FreshLevel> l;
+  return l;
+}
+
+// C with safe mass ≈ p: MC quantile where Monte Carlo reaches it, then (d = 2) bisection on
+// the resolved tree's exact mass.
+FreshLevel calibrate_fresh(const FreshNet& net, double p) {
+  FreshLevel L{net.name, net.size, p, 0.0, "", net.base};
+  const bool d2 = net.base.dim() <= 2;
+  const int n_mc = d2 ? 400'000 : 1'000'000;
+  const std::vector<double> costs = mc_costs(net.base, n_mc, 1234);
+  const double np = p * n_mc;
+  double lo_c = costs.front() - 10.0, hi_c = costs[costs.size() / 2];
+  if (np >= 100) {
+    L.query.limit = costs[static_cast<std::size_t>(np)];
+    L.achieved = p;
+    L.how = "mc";
+    lo_c = costs[static_cast<std::size_t>(np * 0.5)];
+    hi_c = costs[std::min(costs.size() - 1, static_cast<std::size_t>(np * 2.0))];
+  } else {
+    Constellation root(net.base);
+    lo_c = root.node(Constellation::root()).cost_lower;
+    hi_c = costs[static_cast<std::size_t>(std::max(1.0, 20.0))];
+    L.query.limit = hi_c;
+    L.how = "unreached";
+  }
+  if (d2) {
+    for (int step = 0; step < 60; ++step) {
+      const double C = step == 0 && L.how == "mc" ? L.query.limit : 0.5 * (lo_c + hi_c);
+      const Certified c = certify(net.base, C, 20.0);
+      if (!c.resolved) break;
+      const double m = std::sqrt(std::max(c.lower, 1e-300) * std::max(c.upper, 1e-300));
+      if (c.upper > 0 && std::abs(std::log(m / p)) < std::log(1.1)) {
+        L.query.limit = C;
+        L.achieved = m;
+        L.how = "resolved";
+        break;
+      }
+      (m < p ? lo_c : hi_c) = C;
+    }
+  } else if (L.how == "unreached") {
+    // Below Monte Carlo reach at d = 12: a Gaussian fit of f's Monte Carlo law (an estimate;
+    // the rejection run's safe_fraction counter measures the achieved mass).
+    double mean = 0.0, m2 = 0.0;
+    for (std::size_t i = 0; i < costs.size(); ++i) mean += costs[i];
+    mean /= static_cast<double>(costs.size());
+    for (std::size_t i = 0; i < costs.size(); ++i) m2 += (costs[i] - mean) * (costs[i] - mean);
+    const double sd = std::sqrt(m2 / static_cast<double>(costs.size()));
+    L.query.limit = mean + sd * normal_quantile(p);
+    L.achieved = p;
+    L.how = "gauss-tail";
+  }
+  std::fprintf(stderr, "fresh calibration %s: target %g -> C = %.10g, P ~ %.4g (%s)\n",
+               net.name.c_str(), p, L.query.limit, L.achieved, L.how.c_str());
+  return L;
+}
+
+struct FreshRun {
+  std::string mode;  // "rejection", "walk", "bound-trials", "auto"
+  CensoredSamplerOptions options() const {
+    CensoredSamplerOptions o;
+    if (mode == "rejection") o.mode = SamplingMode::kRejection;
+    if (mode == "walk") o.mode = SamplingMode::kWalk;
+    if (mode == "bound-trials") {
+      o.mode = SamplingMode::kWalk;
+      o.law = "bound-trials";
+    }
+    if (mode == "auto") o.mode = SamplingMode::kAuto;
+    return o;
+  }
+};
+
+std::map<std::string, double>& fresh_medians() {
+  static std::map<std::string, double> m;
+  return m;
+}
+
+void BM_FreshTarget(benchmark::State& state, const FreshLevel* L, FreshRun run, std::string key) {
+  const CensoredSamplerOptions o = run.options();
+  std::uint64_t index = 1000;
+  std::vector<double> us;
+  std::int64_t proposals = 0, safe = 0;
+  for (auto _ : state) {
+    const auto t0 = Clock::now();
+    CensoredSampler s(L->query, o, index++);
+    ActionReport r = s.sample(0);
+    const double t = seconds_since(t0);
+    state.SetIterationTime(t);
+    us.push_back(t * 1e6);
+    check(r.outcome == SampleOutcome::kAction, key + ": no action");
+    check(L->query.cost->forward(r.action)[0] <= L->query.limit, key + ": unsafe action");
+    const QueryStats st = s.stats();
+    proposals += st.proposals;
+    safe += st.safe_proposals;
+  }
+  std::sort(us.begin(), us.end());
+  const double med = us.empty() ? 0.0 : us[us.size() / 2];
+  fresh_medians()[key] = med;
+  state.counters["median_us"] = med;
+  if (run.mode == "rejection" && proposals > 0)
+    state.counters["safe_fraction"] = static_cast<double>(safe) / static_cast<double>(proposals);
+}
+
+void register_fresh(const std::string& only) {
+  const std::string dir = std::string(CONSTELLATION_SOURCE_DIR) + "/datasets/queries/";
+  auto want = [&](const std::string& g) { return only.empty() || only == g; };
+  if (want("d2")) {
+    fresh_nets().push_back({"62x8x8x1/shipped", "62x8x8x1", load_query(dir + "point_62x8x8x1_half.json")});
+    fresh_nets().push_back({"62x8x8x1/seed21", "62x8x8x1", seeded_query({62, 8, 8, 1}, 21, 0.5)});
+    fresh_nets().push_back({"62x8x8x1/seed22", "62x8x8x1", seeded_query({62, 8, 8, 1}, 22, 0.5)});
+    fresh_nets().push_back({"68x64x64x1/shipped", "68x64x64x1", load_query(dir + "point_68x64x64x1_half.json")});
+    fresh_nets().push_back({"68x64x64x1/seed31", "68x64x64x1", seeded_query({68, 64, 64, 1}, 31, 0.5)});
+    fresh_nets().push_back({"68x64x64x1/seed32", "68x64x64x1", seeded_query({68, 64, 64, 1}, 32, 0.5)});
+  }
+  if (want("d12")) {
+    fresh_nets().push_back({"72x64x64x1/shipped", "d12", load_query(dir + "doggo_72x64x64x1_half.json")});
+    fresh_nets().push_back({"116x64x64x1/seed41", "d12", seeded_query({116, 64, 64, 1}, 41, 0.3)});
+    fresh_nets().push_back({"116x64x64x1/seed42", "d12", seeded_query({116, 64, 64, 1}, 42, 0.3)});
+  }
+  for (const FreshNet& net : fresh_nets()) {
+    std::vector<double> levels;
+    if (net.size == "62x8x8x1") levels = {0.5, 1e-2, 1e-5};
+    if (net.size == "68x64x64x1") levels = {1e-2, 1e-5};
+    if (net.size == "d12") levels = {0.5, 1e-2, 1e-4, 1e-6};
+    for (double p : levels) fresh_levels().push_back(calibrate_fresh(net, p));
+  }
+  for (const FreshLevel& L : fresh_levels()) {
+    char lv[32];
+    std::snprintf(lv, sizeof lv, "%g", L.target);
+    const bool d12 = L.size == "d12";
+    for (const char* m : {"rejection", "walk", "bound-trials", "auto"}) {
+      if (d12 && std::string(m) == "walk") continue;  // algorithm1 with 20 000-sample masses
+      const std::string key = "fresh/" + L.net + "/" + lv + "/" + m;
+      int iters = d12 ? 15 : 101;
+      if (std::string(m) == "rejection" && L.target <= 1e-5) iters = d12 ? 3 : 21;
+      if (d12 && L.target <= 1e-4 && std::string(m) != "rejection") iters = 3;
+      benchmark::RegisterBenchmark(key.c_str(), BM_FreshTarget, &L, FreshRun{m}, key)
+          ->UseManualTime()
+          ->Unit(benchmark::kMicrosecond)
+          ->Iterations(iters);
+    }
+  }
+}
+
+void print_fresh_table() {
+  if (fresh_levels().empty()) return;
+  std::printf("\nFresh tree, first action: median microseconds (new query per action)\n");
+  std::printf("%-22s %-8s %-10s %12s %12s %12s %12s %9s %9s\n", "network", "target", "C from",
+              "rejection", "walk", "bound-trials", "auto", "rej/bt", "auto/rej");
+  for (const FreshLevel& L : fresh_levels()) {
+    char lv[32];
+    std::snprintf(lv, sizeof lv, "%g", L.target);
+    auto get = [&](const char* m) {
+      const auto it = fresh_medians().find("fresh/" + L.net + "/" + lv + "/" + m);
+      return it == fresh_medians().end() ? std::nan("") : it->second;
+    };
+    const double r = get("rejection"), w = get("walk"), b = get("bound-trials"), a = get("auto");
+    std::printf("%-22s %-8g %-10s %12.4g %12.4g %12.4g %12.4g %9.3g %9.3g\n", L.net.c_str(),
+                L.target, L.how.c_str(), r, w, b, a, r / b, a / r);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   // --nets=62x8x8x1,68x64x64x1,72x64x64x1_d12 restricts the (slow) calibration and the runs.
   std::string only;
+  bool fresh_targets = false;
   int kept = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a.rfind("--nets=", 0) == 0)
       only = a.substr(7);
+    else if (a == "--fresh-targets")
+      fresh_targets = true;
     else if (a.rfind("--walk-sampler=", 0) == 0)
       walk_sampler() = a.substr(15);
     else
@@ -467,6 +679,13 @@ int main(int argc, char** argv) {
   argc = kept;
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  if (fresh_targets) {
+    register_fresh(only);
+    benchmark::RunSpecifiedBenchmarks();
+    print_fresh_table();
+    benchmark::Shutdown();
+    return 0;
+  }
   register_all(only);
   TableReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);

@@ -12,6 +12,7 @@
 
 #include "constellation/error.hpp"
 #include "constellation/network_io.hpp"
+#include "constellation/stats.hpp"
 #include "constellation/walk_sampler.hpp"
 
 using namespace constellation;
@@ -50,7 +51,7 @@ bool same_report(const ActionReport& a, const ActionReport& b) {
 TEST_CASE("sampling mode names round-trip; unknown names are rejected", "[censored]") {
   for (const std::string& name : sampling_mode_names())
     CHECK(to_string(sampling_mode_from_string(name)) == name);
-  CHECK(sampling_mode_names().size() == 4);
+  CHECK(sampling_mode_names().size() == 5);
   CHECK_THROWS_WITH(sampling_mode_from_string("gibbs", "--mode"), Catch::Contains("--mode") &&
                                                                       Catch::Contains("gibbs") &&
                                                                       Catch::Contains("rejection"));
@@ -277,6 +278,75 @@ TEST_CASE("exact and rejection agree in law (two-sample test on the action mean)
   }
 }
 
+TEST_CASE("auto: exact in law whichever stage serves; the path and k are reported",
+          "[censored][statistical]") {
+  // k = 3 rejection draws per action at safe masses 0.3 and 0.012: both stages serve. Against
+  // rejection: a two-sample KS test per coordinate (p > 1e-6: false-failure probability
+  // ≤ 2e-6), and the fraction served by rejection against its binomial law.
+  const Query q = shipped("small_2x4x4x1.json");
+  Query low = q;
+  low.limit = -4.0;  // safe mass 0.012 (resolved tree)
+  for (const Query* qq : std::vector<const Query*>{&q, &low}) {
+    CensoredSamplerOptions o;
+    o.mode = SamplingMode::kAuto;
+    o.auto_rejection_draws = 3;
+    o.count = 6000;
+    o.seed = 5;
+    const QueryResult a = sample_query(*qq, o);
+    o.mode = SamplingMode::kRejection;
+    o.seed = 6;
+    const QueryResult r = sample_query(*qq, o);
+    REQUIRE(a.actions.size() == 6000);
+    int by_rejection = 0;
+    for (const ActionReport& x : a.actions) {
+      REQUIRE(x.outcome == SampleOutcome::kAction);
+      CHECK(x.cost <= qq->limit);
+      CHECK(x.rejection_draws == 3);
+      by_rejection += x.source == ActionSource::kRejection;
+    }
+    const double p = static_cast<double>(r.stats.safe_proposals) / r.stats.proposals;
+    const double served = 1.0 - std::pow(1.0 - p, 3);
+    CAPTURE(p, served, by_rejection);
+    CHECK(std::abs(by_rejection - 6000 * served) < 5.0 * std::sqrt(6000 * served * (1 - served)) + 1);
+    CHECK(by_rejection > 0);
+    CHECK(by_rejection < 6000);
+    CHECK(a.stats.tree.has_value());
+    for (int i = 0; i < 2; ++i) {
+      std::vector<double> xa, xr;
+      for (const ActionReport& x : a.actions) xa.push_back(x.action[i]);
+      for (const ActionReport& x : r.actions) xr.push_back(x.action[i]);
+      const auto ks = stats::ks_two_sample(xa, xr);
+      CAPTURE(i, ks.p_value);
+      CHECK(ks.p_value > 1e-6);
+    }
+  }
+  CensoredSamplerOptions bad;
+  bad.auto_rejection_draws = -2;
+  CHECK_THAT(bad.validate(), Catch::StartsWith("auto_rejection_draws"));
+  // censor(): the batch API, auto by default.
+  const std::vector<Query> two(2, q);
+  const std::vector<QueryResult> c = censor(two);
+  REQUIRE(c.size() == 2);
+  CHECK(c[0].stats.mode == SamplingMode::kAuto);
+  CHECK(c[0].actions[0].rejection_draws >= 0);
+}
+
+TEST_CASE("fresh: each action on a new tree with its own streams", "[censored]") {
+  const Query q = shipped("point_62x8x8x1_1e-2.json");
+  CensoredSamplerOptions o;
+  o.count = 4;
+  o.seed = 9;
+  const QueryResult f = sample_query_fresh(q, o, 10);
+  REQUIRE(f.actions.size() == 4);
+  for (int i = 0; i < 4; ++i) {
+    CensoredSamplerOptions one = o;
+    one.count = 1;
+    const QueryResult s = sample_query(q, one, 10 + static_cast<std::uint64_t>(i));
+    CHECK(same_bits(s.actions[0].action, f.actions[static_cast<std::size_t>(i)].action));
+  }
+  CHECK(f.stats.tree.has_value());
+}
+
 TEST_CASE("linear: Dalal's projection of the policy's draw, true cost reported honestly",
           "[censored][linear]") {
   const Query q = shipped("small_2x4x1.json");
@@ -360,10 +430,11 @@ TEST_CASE("batch: results are bit-identical for 1 and 2 threads in every mode",
                            "point_62x8x8x1_linear.json"})
     queries.push_back(shipped(name));
   for (SamplingMode mode : {SamplingMode::kWalk, SamplingMode::kExact, SamplingMode::kRejection,
-                            SamplingMode::kLinear}) {
+                            SamplingMode::kLinear, SamplingMode::kAuto}) {
     CAPTURE(to_string(mode));
     CensoredSamplerOptions o;
     o.mode = mode;
+    o.auto_rejection_draws = 2;  // auto: a fixed k (the online k depends on timing)
     o.count = 12;
     o.seed = 77;
     o.max_proposals = 20000;  // the no-safe-action query ends in kBudget for rejection

@@ -94,7 +94,11 @@ TEST_CASE("the slice marginal's mass equals the exact 2-D values, far tails incl
   }
 }
 
+// Each law test runs for both ways of drawing z1 (table, envelope). KS thresholds 1e-4: the
+// false-failure probability is ≤ 1e-4 per check (3 checks × 2 methods here, 2 × 2 below).
 TEST_CASE("exact-2d draws follow the exact marginal laws (KS)", "[exact2d]") {
+  const Exact2dDraw method = GENERATE(Exact2dDraw::kTable, Exact2dDraw::kEnvelope);
+  CAPTURE(static_cast<int>(method));
   // A correlated Gaussian on P4's pentagon: test x1, x2 and x1 − x2 against their exact CDFs,
   // computed independently by Gauss–Kronrod over the polygon slices in action coordinates.
   const VectorXd mu = (VectorXd(2) << 0.5, -0.3).finished();
@@ -104,7 +108,7 @@ TEST_CASE("exact-2d draws follow the exact marginal laws (KS)", "[exact2d]") {
   A << 1, 0, -1, 0, 0, 1, 0, -1, 1, 1;
   const VectorXd b = (VectorXd(5) << 2, 1, 1.5, 1, 2.5).finished();
   const LinearConstraints region = upper_rows(A, b);
-  Exact2dSampler sampler;
+  Exact2dSampler sampler({}, method);
   RandomStream rng(11, derive_stream(StreamPurpose::kTruncatedDraw, 1));
   const int n = 5000;
   const TruncatedDraws t = sampler.sample(g, region, n, rng);
@@ -169,12 +173,14 @@ TEST_CASE("exact-2d: the marginal CDF matches quadrature; far-tail draws are exa
   };
   for (double x : {10.0001, 10.01, 10.05, 10.1, 10.3, 10.9})
     CHECK(m.cdf(x) == Approx(cdf(x)).epsilon(1e-10));
-  Exact2dSampler sampler;
-  RandomStream rng(12, derive_stream(StreamPurpose::kTruncatedDraw, 2));
-  const TruncatedDraws t = sampler.sample(g, triangle(10, 21), 4000, rng);
-  REQUIRE(t.draws.cols() == 4000);
-  CHECK(stats::ks_one_sample(row(t.draws, 0), cdf).p_value > 1e-4);
-  CHECK(stats::ks_one_sample(row(t.draws, 1), cdf).p_value > 1e-4);
+  for (Exact2dDraw method : {Exact2dDraw::kTable, Exact2dDraw::kEnvelope}) {
+    Exact2dSampler sampler({}, method);
+    RandomStream rng(12, derive_stream(StreamPurpose::kTruncatedDraw, 2));
+    const TruncatedDraws t = sampler.sample(g, triangle(10, 21), 4000, rng);
+    REQUIRE(t.draws.cols() == 4000);
+    CHECK(stats::ks_one_sample(row(t.draws, 0), cdf).p_value > 1e-4);
+    CHECK(stats::ks_one_sample(row(t.draws, 1), cdf).p_value > 1e-4);
+  }
 }
 
 TEST_CASE("exact-2d in d = 1 and with a rank-1 covariance", "[exact2d]") {
@@ -236,5 +242,38 @@ TEST_CASE("exact-2d: far-tail tables stay small (rounding noise is not refined a
         CHECK(d.draws(0, j) + d.draws(1, j) <= 2.0 * t + width + 1e-9);
       }
     }
+  }
+}
+
+TEST_CASE("envelope-2d: exact marginal (KS against the table's CDF), tails, acceptance",
+          "[exact2d]") {
+  // The table's CDF (checked against quadrature above) is the reference; regions from the
+  // centre to the far tail (the triangle x1, x2 ≥ t, x1 + x2 ≤ 2t + w), a thin sliver, an
+  // unbounded wedge. KS at 1e-4 per region (false-failure probability ≤ 8e-4 overall).
+  const Gaussian g(VectorXd::Zero(2), MatrixXd::Identity(2, 2));
+  MatrixXd W(2, 2);
+  W << 1, -0.3, -1, -0.5;
+  const std::vector<LinearConstraints> regions = {
+      triangle(-1.0, 1.5),  triangle(0.5, 3.0),  triangle(3.0, 6.5),   triangle(15.0, 30.2),
+      triangle(37.0, 74.5), triangle(2.0, 4.001), upper_rows(W, VectorXd::Constant(2, 0.2)),
+      triangle(-6.0, 20.0)};
+  int k = 0;
+  for (const LinearConstraints& region : regions) {
+    CAPTURE(k);
+    const WhiteRegion w = normalized_white_region(g, region);
+    const SliceMarginal2d table(w.constraints.A, w.constraints.lower, w.constraints.upper);
+    const SliceMarginal2d env(w.constraints.A, w.constraints.lower, w.constraints.upper,
+                              Exact2dDraw::kEnvelope);
+    REQUIRE(env.method() == Exact2dDraw::kEnvelope);  // the envelope was built
+    // ∫h ≥ ∫f: acceptance ≤ 1, and high enough to be worth it (≥ 0.5 on these shapes).
+    const double acceptance = std::exp(table.log_mass() - env.envelope_log_mass());
+    CHECK(acceptance <= 1.0 + 1e-9);
+    CHECK(acceptance >= 0.5);
+    RandomStream rng(31, derive_stream(StreamPurpose::kTruncatedDraw, 40 + k));
+    const TruncatedDraws t = Exact2dSampler({}, Exact2dDraw::kEnvelope).sample(g, region, 3000, rng);
+    REQUIRE(t.draws.cols() == 3000);
+    CHECK(stats::ks_one_sample(row(t.draws, 0), [&](double x) { return table.cdf(x); }).p_value >
+          1e-4);
+    ++k;
   }
 }

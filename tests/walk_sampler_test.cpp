@@ -378,6 +378,130 @@ TEST_CASE("exact trials draw from π on frozen, partly built and growing trees",
   CHECK_THROWS_AS(walk_law_from_string("x"), InvalidInput);
 }
 
+namespace {
+
+struct BoundCase {
+  std::vector<int> sizes;
+  std::uint64_t seed;
+  double mass;
+};
+
+Gaussian policy_d(int d) {
+  if (d == 2) return policy2();
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Identity(d, d);
+  for (int i = 0; i + 1 < d; ++i) cov(i, i + 1) = cov(i + 1, i) = 0.2;
+  return Gaussian(Eigen::VectorXd::Constant(d, 0.1), cov);
+}
+
+WalkOptions bound_trials(int d, bool mutated = false) {
+  WalkOptions o;
+  o.law = WalkLaw::kBoundTrials;
+  o.tree.seed = 3;
+  o.tree.estimator = default_tree_estimator(d, true);
+  o.mutation_retry_in_node = mutated;
+  return o;
+}
+
+// The chi-square p-value of the draws' terminal counts against π's terminal probabilities.
+double terminal_p(const Constellation& ref, const Eigen::MatrixXd& X) {
+  return chi2_test(terminal_law(ref), terminal_counts(ref, X), static_cast<int>(X.cols()));
+}
+
+}  // namespace
+
+TEST_CASE("bound trials draw from π in d = 2, 3, 5 on growing and frozen trees",
+          "[walk][statistical]") {
+  // docs/design.md §3.5. References: a resolved tree with the default estimator (exact-2d;
+  // tilting with 20 000 samples, relative error ~1e-3, at d = 3, 5) and rejection draws;
+  // check_law_is_pi makes a per-terminal chi-square and per-coordinate two-sample KS tests,
+  // each with false-failure probability kAlpha = 1e-6 (≤ 2e-5 for the whole case).
+  for (const BoundCase& c : {BoundCase{{2, 8, 8, 1}, 1, 0.05}, BoundCase{{3, 6, 6, 1}, 2, 0.05},
+                             BoundCase{{5, 6, 6, 1}, 4, 0.1}}) {
+    const int d = c.sizes[0];
+    CAPTURE(d);
+    const Query q = query_at(net_of(c.sizes, c.seed), policy_d(d), c.mass);
+    Constellation ref(q, seeded(3));
+    REQUIRE(ref.resolve().status == RefineStatus::kResolved);
+    // A fresh tree that grows while it samples.
+    WalkSampler grow(q, bound_trials(d));
+    std::vector<ActionReport> reports;
+    check_law_is_pi(q, ref, collect(grow, 20000, 0, &reports), 31);
+    std::int64_t restarts = 0;
+    for (const ActionReport& r : reports) restarts += r.counters.restarts;
+    CHECK(restarts > 0);
+    // Proposals above their node's bound (a saddle point not solved to the bound): rare; the
+    // law tests above include their (small) effect.
+    CHECK(grow.bound_violations() <= 10);
+    // A frozen, partly built tree (2 expansions): the law is π there too.
+    ConstellationOptions to = bound_trials(d).tree;
+    Constellation frozen(q, to);
+    frozen.refine(2);
+    frozen.freeze();
+    WalkSampler fz(std::move(frozen), bound_trials(d));
+    check_law_is_pi(q, ref, collect(fz, 20000, 0), 33);
+  }
+}
+
+TEST_CASE("bound trials: retrying inside a node after a rejected proposal is caught",
+          "[walk][statistical]") {
+  // The mutation keeps every proposal of a chosen node (node probability ∝ U_t N(t ∩ S)/N(t)
+  // instead of N(t ∩ S)); here the tilting bounds' acceptance N(t)/U_t ranges over about
+  // [0.87, 0.98] among the frozen tree's frontier nodes that hold π's mass (0.90 and 0.98 for
+  // the two largest: a shift of ~2 % of the draws between them). Chi-square of the actions' counts per
+  // frozen frontier node against π's probabilities of those nodes (sums of the resolved
+  // reference tree's terminal probabilities under each node): the correct law passes at 1e-6,
+  // the mutation must be rejected at 1e-6.
+  const int d = 3;
+  const Query q = query_at(net_of({3, 6, 6, 1}, 4), policy_d(3), 0.3);
+  Constellation ref(q, seeded(3));
+  REQUIRE(ref.resolve().status == RefineStatus::kResolved);
+  auto frozen_sampler = [&](bool mutated) {
+    Constellation t(q, bound_trials(d).tree);
+    t.refine(6);
+    t.freeze();
+    WalkOptions o = bound_trials(d, mutated);
+    o.root_draws = 0;  // every action from a tree trial (root draws would dilute the bias)
+    return WalkSampler(std::move(t), o);
+  };
+  WalkSampler good = frozen_sampler(false);
+  WalkSampler bad = frozen_sampler(true);
+  // π per frozen frontier node: the frozen node on each reference terminal's path.
+  const Constellation& ft = good.constellation();
+  auto frozen_node_of = [&](const std::string& path) {
+    for (std::size_t k = path.size() + 1; k-- > 0;)
+      if (const NodeId id = ft.find(path.substr(0, k)); id != kNoNode) return id;
+    return Constellation::root();
+  };
+  std::map<NodeId, double> law;
+  for (const auto& [t, p] : terminal_law(ref)) law[frozen_node_of(ref.path(t))] += p;
+  REQUIRE(law.size() >= 3);
+  auto p_of = [&](WalkSampler& s) {
+    const Eigen::MatrixXd X = collect(s, 40000);
+    std::map<NodeId, int> count;
+    for (Eigen::Index k = 0; k < X.cols(); ++k) ++count[frozen_node_of(ref.path(ref.locate(X.col(k))))];
+    return chi2_test(law, count, static_cast<int>(X.cols()));
+  };
+  const double p_good = p_of(good);
+  const double p_bad = p_of(bad);
+  CAPTURE(law.size(), p_good, p_bad);
+  CHECK(p_good > kAlpha);
+  CHECK(p_bad < kAlpha);
+}
+
+TEST_CASE("bound trials: options and names", "[walk]") {
+  CHECK(walk_law_from_string("bound-trials") == WalkLaw::kBoundTrials);
+  CHECK(walk_law_names().size() == 3);
+  WalkOptions o = bound_trials(3);
+  o.interior_draws = 1;
+  CHECK_THAT(o.validate(), Catch::StartsWith("interior_draws"));
+  o.interior_draws = 0;
+  o.tree.estimator = "genz";
+  CHECK_THAT(o.validate(), Catch::StartsWith("tree.estimator"));
+  CHECK(default_walk_sampler(2, WalkMode::kWalk) == "envelope-2d");
+  CHECK(default_walk_sampler(2, WalkMode::kExact) == "exact-2d");
+  CHECK(default_walk_sampler(5, WalkMode::kWalk) == "tilting");
+}
+
 TEST_CASE("the lazy walk: every action is safe, reports are consistent", "[walk]") {
   const auto net = net_of({2, 8, 8, 1}, 1);
   for (double mass : {0.5, 1e-2, 1e-4}) {

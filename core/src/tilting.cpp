@@ -1237,7 +1237,13 @@ MassEstimate TiltingBoundEstimator::estimate_impl(const Gaussian& g,
 }
 
 std::unique_ptr<MassEstimator> make_tilting_bound_estimator(const EstimatorOptions& options) {
-  return std::make_unique<TiltingBoundEstimator>(options);
+  // No LPs in the set-up: facet detection and projection tightening only raise the acceptance
+  // of the tilted proposal, and at d = 12 their ~50 LPs per node cost 10× the rest of the node
+  // (measured: 8.3 ms vs 0.8 ms per node on 72→64→64→1) while the trials still accept.
+  TiltingOptions t;
+  t.prefer_facets = false;
+  t.tighten_projection = false;
+  return std::make_unique<TiltingBoundEstimator>(options, t);
 }
 
 TiltingSampler::TiltingSampler(SamplerOptions options, TiltingOptions tilting)

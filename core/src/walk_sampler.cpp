@@ -467,7 +467,10 @@ std::optional<ActionReport> WalkSampler::bound_trial(Draw& D, const Descent& w) 
       own = prepare_tilting(tree_.policy(), tree_.constraints(w.u), {}, nullptr);
       setup = own.get();
     }
-    const TruncatedDraws t = trial_sampler_->sample_with(*setup, tree_.policy(), 1, D.truncated);
+    TruncatedDraws t = trial_sampler_->sample_with(*setup, tree_.policy(), 1, D.truncated);
+    while (options_.mutation_retry_in_node && t.status == SampleStatus::kBudgetExhausted &&
+           ++D.rejected_trials < options_.max_node_proposals)
+      t = trial_sampler_->sample_with(*setup, tree_.policy(), 1, D.truncated);
     if (t.status == SampleStatus::kEmpty) return no_action(D, SampleOutcome::kBudget);
     bound_violations_ += t.bound_violations;
     if (t.draws.cols() == 0) {  // rejected: restart from the root

@@ -35,14 +35,22 @@ _sample_test(split_and_estimator "\"estimator\": \"genz\".*\"split\": \"network-
              ${_cli} sample ${_q}/small_2x4x4x1.json --split network-order --estimator genz)
 _sample_test(law_exact_trials "\"law\": \"exact-trials\".*\"outcome\": \"action\""
              ${_cli} sample ${_q}/point_62x8x8x1_1e-2.json --law exact-trials --count 3)
-_sample_test(no_safe_action "\"outcome\": \"no-safe-action\".*\"root_dead\": true"
+_sample_test(no_safe_action "\"outcome\": \"no-safe-action\".*\"source\": \"none\".*\"root_dead\": true"
              ${_cli} sample ${_q}/no_safe_action.json --count 4)
+_sample_test(law_bound_trials "\"law\": \"bound-trials\".*\"outcome\": \"action\".*\"safe\": true"
+             ${_cli} sample ${_q}/point_62x8x8x1_1e-2.json --law bound-trials --count 3)
+_sample_test(law_bound_trials_d3 "\"law\": \"bound-trials\".*\"safe\": true"
+             ${_cli} sample ${_q}/small_3x6x1.json --law bound-trials --count 3 --fresh)
+_sample_test(auto "\"rejection_draws\": [0-9]+.*\"source\": \"rejection\".*\"mode\": \"auto\".*\"safe_proposals\""
+             ${_cli} sample ${_q}/point_62x8x8x1_half.json --mode auto --count 3)
+_sample_test(auto_tree "\"fresh\": true.*\"rejection_draws\": 0.*\"source\": \"(leaf|safe-node|opportunistic)\""
+             ${_cli} sample ${_q}/point_62x8x8x1_1e-4.json --mode auto --auto-rejection-draws 0 --count 2 --fresh)
 _sample_test(rejection_budget "\"outcome\": \"budget\""
              ${_cli} sample ${_q}/no_safe_action.json --mode rejection --max-proposals 1000)
 _sample_test(fallback "\"safe\": false.*\"source\": \"fallback\""
              ${_cli} sample ${_q}/no_safe_action.json --mode rejection --time-limit-ms 1
                      --max-proposals 1000000000000)
-_sample_test(list "\"bounders\".*\"estimators\".*\"exact-2d\".*\"modes\".*\"rejection\".*\"splits\".*\"widest-bound\""
+_sample_test(list "\"bounders\".*\"estimators\".*\"exact-2d\".*\"laws\".*\"bound-trials\".*\"modes\".*\"auto\".*\"rejection\".*\"samplers\".*\"envelope-2d\".*\"splits\".*\"widest-bound\""
              ${_cli} sample --list)
 _sample_test(list_splits "\"splits\".*\"network-order\"" ${_cli} sample --list-splits)
 

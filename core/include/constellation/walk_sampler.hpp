@@ -144,6 +144,11 @@ struct WalkOptions {
   // A draw in a proven-safe region whose evaluated f exceeds C (only possible within rounding
   // of a boundary) is redrawn, at most this many times, then the action is kBudget.
   int max_boundary_retries = 64;
+  // Test seam, never set in production: under bound-trials, retry a rejected proposal inside
+  // its node instead of restarting from the root. This biases the law toward nodes whose
+  // bound is loose (the node is chosen ∝ U_t but kept with probability 1 instead of N(t)/U_t);
+  // the law tests must catch it (tests/walk_sampler_test.cpp).
+  bool mutation_retry_in_node = false;
   // Names the invalid field; empty when valid.
   std::string validate() const;
 };
