@@ -25,8 +25,7 @@
 // (random_network(sizes, seed)) with their own states (N(0, I) from a seeded stream), policy
 // mean 0.1·(1, −1, …), std 0.5 (d = 2) or 0.3 (d = 12), box mean ± 3.5 std. C per level: d = 2
 // by bisection on the resolved tree's exact safe mass (within 10 %); d = 12 by Monte Carlo
-// quantile (10⁶ draws: levels ≥ 1e-4) or, below Monte Carlo reach (1e-6), from a Gaussian fit
-// of f's Monte Carlo law (an estimate: the rejection run's safe_fraction counter measures the
+// quantile (10⁶ draws: levels ≥ 1e-4; the rejection run's safe_fraction counter measures the
 // achieved mass). Run:
 //   bench_censored --fresh-targets [--nets=d2|d12] --benchmark_filter=fresh/
 // The summary table gives each target's verdict.
@@ -619,7 +618,9 @@ void register_fresh(const std::string& only) {
     std::vector<double> levels;
     if (net.size == "62x8x8x1") levels = {0.5, 1e-2, 1e-5};
     if (net.size == "68x64x64x1") levels = {1e-2, 1e-5};
-    if (net.size == "d12") levels = {0.5, 1e-2, 1e-4, 1e-6};
+    // 1e-6 at d = 12: no calibration within reach (a Gaussian fit of f's tail gave a C whose
+    // rejection run exceeded 10⁷ proposals), so it is not run.
+    if (net.size == "d12") levels = {0.5, 1e-2, 1e-4};
     for (double p : levels) fresh_levels().push_back(calibrate_fresh(net, p));
   }
   for (const FreshLevel& L : fresh_levels()) {
@@ -631,7 +632,8 @@ void register_fresh(const std::string& only) {
       const std::string key = "fresh/" + L.net + "/" + lv + "/" + m;
       int iters = d12 ? 15 : 101;
       if (std::string(m) == "rejection" && L.target <= 1e-5) iters = d12 ? 3 : 21;
-      if (d12 && L.target <= 1e-4 && std::string(m) != "rejection") iters = 3;
+      if (d12 && L.target <= 1e-4 && std::string(m) == "auto") iters = 3;
+      if (d12 && L.target <= 1e-4 && std::string(m) == "bound-trials") iters = 1;  // ~30 s each
       benchmark::RegisterBenchmark(key.c_str(), BM_FreshTarget, &L, FreshRun{m}, key)
           ->UseManualTime()
           ->Unit(benchmark::kMicrosecond)

@@ -12,10 +12,11 @@
 
 #include "constellation/error.hpp"
 #include "constellation/network_io.hpp"
-#include "constellation/stats.hpp"
+#include "constellation/verify/stats.hpp"
 #include "constellation/walk_sampler.hpp"
 
 using namespace constellation;
+namespace stats = constellation::verify::stats;
 
 namespace {
 
