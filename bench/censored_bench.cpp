@@ -1,8 +1,8 @@
 // Censored sampling: microseconds per safe action for walk, exact, rejection and linear,
 // on the authors' cost-network sizes 62→8→8→1 and 68→64→64→1 (d = 2) and a 12-action
 // 72→64→64→1, with the limit C set so that the safe mass P(f ≤ C | I) is 0.5, 1e-2, 1e-4, 1e-5
-// and 1e-6. Two latencies (docs/design.md §3.1): the first draw on a fresh tree (what a training loop
-// pays per environment step) and the amortised draw over K draws on a persistent tree. Batch
+// and 1e-6. Two latencies (docs/design.md §3.1): the first draw on a fresh tree (what a training
+// loop pays per environment step) and the amortised draw over K draws on a persistent tree. Batch
 // runs (sample_batch over 64 queries, OpenMP, 1 and 2 threads) use real time.
 //
 // Calibration (outside every timed loop): the queries are datasets/queries/*_half.json with the
@@ -44,8 +44,8 @@
 #include <vector>
 
 #include "constellation/censored_sampler.hpp"
-#include "constellation/network.hpp"
 #include "constellation/constellation.hpp"
+#include "constellation/network.hpp"
 #include "constellation/normal.hpp"
 #include "constellation/query.hpp"
 #include "constellation/walk_sampler.hpp"
@@ -462,7 +462,6 @@ class TableReporter : public benchmark::ConsoleReporter {
   std::map<std::string, std::string> errors_;
 };
 
-
 // ------------------------------------------------------------------ fresh-tree targets
 
 struct FreshNet {
@@ -602,15 +601,20 @@ void register_fresh(const std::string& only) {
   const std::string dir = std::string(CONSTELLATION_SOURCE_DIR) + "/datasets/queries/";
   auto want = [&](const std::string& g) { return only.empty() || only == g; };
   if (want("d2")) {
-    fresh_nets().push_back({"62x8x8x1/shipped", "62x8x8x1", load_query(dir + "point_62x8x8x1_half.json")});
+    fresh_nets().push_back(
+        {"62x8x8x1/shipped", "62x8x8x1", load_query(dir + "point_62x8x8x1_half.json")});
     fresh_nets().push_back({"62x8x8x1/seed21", "62x8x8x1", seeded_query({62, 8, 8, 1}, 21, 0.5)});
     fresh_nets().push_back({"62x8x8x1/seed22", "62x8x8x1", seeded_query({62, 8, 8, 1}, 22, 0.5)});
-    fresh_nets().push_back({"68x64x64x1/shipped", "68x64x64x1", load_query(dir + "point_68x64x64x1_half.json")});
-    fresh_nets().push_back({"68x64x64x1/seed31", "68x64x64x1", seeded_query({68, 64, 64, 1}, 31, 0.5)});
-    fresh_nets().push_back({"68x64x64x1/seed32", "68x64x64x1", seeded_query({68, 64, 64, 1}, 32, 0.5)});
+    fresh_nets().push_back(
+        {"68x64x64x1/shipped", "68x64x64x1", load_query(dir + "point_68x64x64x1_half.json")});
+    fresh_nets().push_back(
+        {"68x64x64x1/seed31", "68x64x64x1", seeded_query({68, 64, 64, 1}, 31, 0.5)});
+    fresh_nets().push_back(
+        {"68x64x64x1/seed32", "68x64x64x1", seeded_query({68, 64, 64, 1}, 32, 0.5)});
   }
   if (want("d12")) {
-    fresh_nets().push_back({"72x64x64x1/shipped", "d12", load_query(dir + "doggo_72x64x64x1_half.json")});
+    fresh_nets().push_back(
+        {"72x64x64x1/shipped", "d12", load_query(dir + "doggo_72x64x64x1_half.json")});
     fresh_nets().push_back({"116x64x64x1/seed41", "d12", seeded_query({116, 64, 64, 1}, 41, 0.3)});
     fresh_nets().push_back({"116x64x64x1/seed42", "d12", seeded_query({116, 64, 64, 1}, 42, 0.3)});
   }

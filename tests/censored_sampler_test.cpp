@@ -308,7 +308,8 @@ TEST_CASE("auto: exact in law whichever stage serves; the path and k are reporte
     const double p = static_cast<double>(r.stats.safe_proposals) / r.stats.proposals;
     const double served = 1.0 - std::pow(1.0 - p, 3);
     CAPTURE(p, served, by_rejection);
-    CHECK(std::abs(by_rejection - 6000 * served) < 5.0 * std::sqrt(6000 * served * (1 - served)) + 1);
+    CHECK(std::abs(by_rejection - 6000 * served) <
+          5.0 * std::sqrt(6000 * served * (1 - served)) + 1);
     CHECK(by_rejection > 0);
     CHECK(by_rejection < 6000);
     CHECK(a.stats.tree.has_value());

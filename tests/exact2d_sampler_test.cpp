@@ -255,10 +255,14 @@ TEST_CASE("envelope-2d: exact marginal (KS against the table's CDF), tails, acce
   const Gaussian g(VectorXd::Zero(2), MatrixXd::Identity(2, 2));
   MatrixXd W(2, 2);
   W << 1, -0.3, -1, -0.5;
-  const std::vector<LinearConstraints> regions = {
-      triangle(-1.0, 1.5),  triangle(0.5, 3.0),  triangle(3.0, 6.5),   triangle(15.0, 30.2),
-      triangle(37.0, 74.5), triangle(2.0, 4.001), upper_rows(W, VectorXd::Constant(2, 0.2)),
-      triangle(-6.0, 20.0)};
+  const std::vector<LinearConstraints> regions = {triangle(-1.0, 1.5),
+                                                  triangle(0.5, 3.0),
+                                                  triangle(3.0, 6.5),
+                                                  triangle(15.0, 30.2),
+                                                  triangle(37.0, 74.5),
+                                                  triangle(2.0, 4.001),
+                                                  upper_rows(W, VectorXd::Constant(2, 0.2)),
+                                                  triangle(-6.0, 20.0)};
   int k = 0;
   for (const LinearConstraints& region : regions) {
     CAPTURE(k);
@@ -272,7 +276,8 @@ TEST_CASE("envelope-2d: exact marginal (KS against the table's CDF), tails, acce
     CHECK(acceptance <= 1.0 + 1e-9);
     CHECK(acceptance >= 0.5);
     RandomStream rng(31, derive_stream(StreamPurpose::kTruncatedDraw, 40 + k));
-    const TruncatedDraws t = Exact2dSampler({}, Exact2dDraw::kEnvelope).sample(g, region, 3000, rng);
+    const TruncatedDraws t =
+        Exact2dSampler({}, Exact2dDraw::kEnvelope).sample(g, region, 3000, rng);
     REQUIRE(t.draws.cols() == 3000);
     CHECK(stats::ks_one_sample(row(t.draws, 0), [&](double x) { return table.cdf(x); }).p_value >
           1e-4);

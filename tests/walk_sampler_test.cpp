@@ -447,8 +447,8 @@ TEST_CASE("bound trials: retrying inside a node after a rejected proposal is cau
   // The mutation keeps every proposal of a chosen node (node probability ∝ U_t N(t ∩ S)/N(t)
   // instead of N(t ∩ S)); here the tilting bounds' acceptance N(t)/U_t ranges over about
   // [0.87, 0.98] among the frozen tree's frontier nodes that hold π's mass (0.90 and 0.98 for
-  // the two largest: a shift of ~2 % of the draws between them). Chi-square of the actions' counts per
-  // frozen frontier node against π's probabilities of those nodes (sums of the resolved
+  // the two largest: a shift of ~2 % of the draws between them). Chi-square of the actions' counts
+  // per frozen frontier node against π's probabilities of those nodes (sums of the resolved
   // reference tree's terminal probabilities under each node): the correct law passes at 1e-6,
   // the mutation must be rejected at 1e-6.
   const int d = 3;
@@ -478,7 +478,8 @@ TEST_CASE("bound trials: retrying inside a node after a rejected proposal is cau
   auto p_of = [&](WalkSampler& s) {
     const Eigen::MatrixXd X = collect(s, 40000);
     std::map<NodeId, int> count;
-    for (Eigen::Index k = 0; k < X.cols(); ++k) ++count[frozen_node_of(ref.path(ref.locate(X.col(k))))];
+    for (Eigen::Index k = 0; k < X.cols(); ++k)
+      ++count[frozen_node_of(ref.path(ref.locate(X.col(k))))];
     return chi2_test(law, count, static_cast<int>(X.cols()));
   };
   const double p_good = p_of(good);

@@ -181,8 +181,10 @@ bool outside_error_domain(const MassEstimate& m) {
   return m.error_kind == ErrorKind::kThreeSigma && m.relative_error > kMaxQmcRelativeError;
 }
 
-Draws draw_walk(WalkSampler& ws, const Network& net, const Box& box, double C, int n,
-                std::uint64_t first_index) {
+// n actions from `sample(draw_index)` (a WalkSampler or a CensoredSampler), tallied.
+template <class Sampler>
+Draws draw_actions(Sampler& ws, const Network& net, const Box& box, double C, int n,
+                   std::uint64_t first_index) {
   Draws D;
   D.X.resize(box.dim(), n);
   for (int i = 0; i < n; ++i) {
@@ -205,6 +207,11 @@ Draws draw_walk(WalkSampler& ws, const Network& net, const Box& box, double C, i
   }
   D.X.conservativeResize(box.dim(), D.n);
   return D;
+}
+
+Draws draw_walk(WalkSampler& ws, const Network& net, const Box& box, double C, int n,
+                std::uint64_t first_index) {
+  return draw_actions(ws, net, box, C, n, first_index);
 }
 
 class Recorder {
@@ -786,6 +793,44 @@ void test_frozen_walk(CaseState& s) {
              "rejection inside the frozen tree's unexpanded nodes too expensive");
 }
 
+// The exact trial laws on a fresh, growing tree (docs/design.md §3.5, §3.6): walk bound-trials
+// (tilting bounds for d ≥ 3, exact masses for d ≤ 2) and auto with a fixed k = 4 (so that both
+// of its stages serve), against rejection samples of π and the exact leaf law.
+void test_trial_laws(CaseState& s, const RejectionSample& rej) {
+  const CaseBudget& b = s.budget;
+  const int d = s.policy().dim();
+  {
+    WalkOptions wo;
+    wo.tree = s.tree_options;
+    wo.tree.estimator = default_tree_estimator(d, true);
+    wo.law = WalkLaw::kBoundTrials;
+    WalkSampler walk(*s.query, wo);
+    const Draws draws = draw_walk(walk, s.cost(), s.box(), s.limit, b.sampler_draws, 1u << 21);
+    check_draws(s, "bound_trials", draws, b.sampler_draws, false);
+    compare_samples(s.rec, "bound_trials", draws, rej.usable ? &rej.draws : nullptr, &rej.patterns,
+                    b, s.spec.seed, 14);
+    if (!s.leaves.empty())
+      leaf_law_test(s.rec, "bound_trials_leaf_law_vs_exact", draws, s.exact_law.patterns,
+                    s.exact_law.probability, s.exact_law.sd);
+  }
+  {
+    CensoredSamplerOptions co;
+    co.mode = SamplingMode::kAuto;
+    co.auto_rejection_draws = 4;
+    co.seed = s.tree_options.seed;
+    co.split = s.tree_options.split;
+    co.bounder = s.tree_options.bounder;
+    CensoredSampler sampler(*s.query, co, 1u << 22);
+    const Draws draws = draw_actions(sampler, s.cost(), s.box(), s.limit, b.sampler_draws, 0);
+    check_draws(s, "auto", draws, b.sampler_draws, false);
+    compare_samples(s.rec, "auto", draws, rej.usable ? &rej.draws : nullptr, &rej.patterns, b,
+                    s.spec.seed, 15);
+    if (!s.leaves.empty())
+      leaf_law_test(s.rec, "auto_leaf_law_vs_exact", draws, s.exact_law.patterns,
+                    s.exact_law.probability, s.exact_law.sd);
+  }
+}
+
 void check_sampler_laws(CaseState& s) {
   if (!s.is_resolved) {
     s.rec.skip(kSamplerLaws, "exact and refined walk", "tree not resolved within the node budget");
@@ -795,6 +840,7 @@ void check_sampler_laws(CaseState& s) {
   const RejectionSample rej = rejection_sample(s);
   test_resolved_walks(s, rej);
   if (!s.leaves.empty()) test_frozen_walk(s);
+  test_trial_laws(s, rej);
 }
 
 // ── property 3a: soundness of the bounds ─────────────────────────────────────────────────────
