@@ -61,7 +61,7 @@ double exact_mass_2d(const Gaussian& g, const LinearConstraints& region) {
 
 TEST_CASE("names, factory, options", "[sampler]") {
   CHECK(truncated_sampler_names() ==
-        std::vector<std::string>{"tilting", "exact-2d", "rejection", "gibbs"});
+        std::vector<std::string>{"tilting", "exact-2d", "envelope-2d", "rejection", "gibbs"});
   for (const std::string& name : truncated_sampler_names()) {
     const auto s = make_truncated_sampler(name);
     CHECK(s->name() == name);
@@ -69,8 +69,9 @@ TEST_CASE("names, factory, options", "[sampler]") {
   }
   CHECK(make_truncated_sampler("exact-2d")->supports_dimension(2));
   CHECK_FALSE(make_truncated_sampler("exact-2d")->supports_dimension(3));
-  CHECK_THROWS_WITH(make_truncated_sampler("hmc"),
-                    "unknown truncated sampler 'hmc' (known: tilting, exact-2d, rejection, gibbs)");
+  CHECK_THROWS_WITH(
+      make_truncated_sampler("hmc"),
+      "unknown truncated sampler 'hmc' (known: tilting, exact-2d, envelope-2d, rejection, gibbs)");
   SamplerOptions o;
   CHECK(o.validate().empty());
   o.max_proposals = 0;
@@ -182,7 +183,7 @@ TEST_CASE("every exact sampler hits sub-polytopes with their exact 2-D masses", 
     sub.push_back(exact_mass_2d(g, s) / mass);
   }
   const int n = 20000;
-  for (const std::string name : {"tilting", "exact-2d", "rejection"}) {
+  for (const std::string name : {"tilting", "exact-2d", "envelope-2d", "rejection"}) {
     CAPTURE(name);
     const auto sampler = make_truncated_sampler(name);
     RandomStream rng(5, derive_stream(StreamPurpose::kTruncatedDraw, 7));
