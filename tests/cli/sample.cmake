@@ -39,7 +39,23 @@ cli_json_test(NAME cli:sample:law_exact_trials
   ARGS sample ${_q}/point_62x8x8x1_1e-2.json --law exact-trials --count 3
   CHECKS "options.law == exact-trials" "samples.0.outcome == action")
 cli_json_test(NAME cli:sample:no_safe_action ARGS sample ${_q}/no_safe_action.json --count 4
-  CHECKS "samples.0.outcome == no-safe-action" "stats.tree.root_dead == true")
+  CHECKS "samples.0.outcome == no-safe-action" "samples.0.source == none"
+         "stats.tree.root_dead == true")
+cli_json_test(NAME cli:sample:law_bound_trials
+  ARGS sample ${_q}/point_62x8x8x1_1e-2.json --law bound-trials --count 3
+  CHECKS "options.law == bound-trials" "samples.0.outcome == action" "samples.2.safe == true")
+cli_json_test(NAME cli:sample:law_bound_trials_d3
+  ARGS sample ${_q}/small_3x6x1.json --law bound-trials --count 3 --fresh
+  CHECKS "options.law == bound-trials" "options.fresh == true" "samples length 3"
+         "samples.2.safe == true")
+cli_json_test(NAME cli:sample:auto ARGS sample ${_q}/point_62x8x8x1_half.json --mode auto --count 3
+  CHECKS "options.mode == auto" "samples.0.rejection_draws type NUMBER"
+         "samples.0.source == rejection" "stats.safe_proposals type NUMBER")
+cli_json_test(NAME cli:sample:auto_tree
+  ARGS sample ${_q}/point_62x8x8x1_1e-4.json --mode auto --auto-rejection-draws 0 --count 2
+       --fresh
+  CHECKS "options.fresh == true" "samples.0.rejection_draws == 0"
+         "samples.0.source MATCHES ^(leaf|safe-node|opportunistic)$" "samples.1.safe == true")
 cli_json_test(NAME cli:sample:rejection_budget
   ARGS sample ${_q}/no_safe_action.json --mode rejection --max-proposals 1000
   CHECKS "samples.0.outcome == budget")
@@ -49,7 +65,8 @@ cli_json_test(NAME cli:sample:fallback
   CHECKS "samples.0.safe == false" "samples.0.source == fallback")
 cli_json_test(NAME cli:sample:list ARGS sample --list
   CHECKS "bounders type ARRAY" "estimators contains exact-2d" "modes contains rejection"
-         "splits contains widest-bound" "samplers contains tilting")
+         "splits contains widest-bound" "samplers contains tilting" "samplers contains envelope-2d"
+         "modes contains auto" "laws contains bound-trials")
 cli_json_test(NAME cli:sample:list_splits ARGS sample --list-splits
   CHECKS "splits contains network-order")
 

@@ -33,6 +33,7 @@ enum class StreamPurpose : std::uint64_t {
   kVerify = 5,          // ground-truth Monte Carlo in verify/
   kCaseGeneration = 6,  // random networks and cases
   kEnvironment = 7,     // Safety Gym layouts (envs/), one stream per (environment, episode)
+  kAutoRejection = 8,   // the rejection phase of auto mode (independent of the tree's streams)
 };
 
 // A stream id from a purpose and up to two user-level indices (e.g. query, draw). Distinct
