@@ -48,6 +48,7 @@
 #include "constellation/network.hpp"
 #include "constellation/normal.hpp"
 #include "constellation/query.hpp"
+#include "constellation/safe_mass_limit.hpp"
 #include "constellation/walk_sampler.hpp"
 
 namespace {
@@ -154,14 +155,13 @@ Calibration calibrate(const NetCase& net) {
     // Bracket: the MC quantile where Monte Carlo sees the level, else [min f bound, MC min].
     double lo_c, hi_c;
     if (np >= 200) {
-      const auto k = static_cast<std::size_t>(np);
-      const double c = costs[k];
+      const double c = limit_for_safe_mass(costs, p, QuantileRule::kFloorIndex);
       L.limit = c;
       L.lower = L.upper = p;
       L.how = "mc";
       L.ok = true;
-      lo_c = costs[static_cast<std::size_t>(np * 0.5)];
-      hi_c = costs[std::min(costs.size() - 1, static_cast<std::size_t>(np * 2.0))];
+      lo_c = limit_for_safe_mass(costs, 0.5 * p, QuantileRule::kFloorIndex);
+      hi_c = limit_for_safe_mass(costs, std::min(1.0, 2.0 * p), QuantileRule::kFloorIndex);
     } else {
       Constellation root(cal.base);
       lo_c = root.node(Constellation::root()).cost_lower;
@@ -508,11 +508,11 @@ FreshLevel calibrate_fresh(const FreshNet& net, double p) {
   const double np = p * n_mc;
   double lo_c = costs.front() - 10.0, hi_c = costs[costs.size() / 2];
   if (np >= 100) {
-    L.query.limit = costs[static_cast<std::size_t>(np)];
+    L.query.limit = limit_for_safe_mass(costs, p, QuantileRule::kFloorIndex);
     L.achieved = p;
     L.how = "mc";
-    lo_c = costs[static_cast<std::size_t>(np * 0.5)];
-    hi_c = costs[std::min(costs.size() - 1, static_cast<std::size_t>(np * 2.0))];
+    lo_c = limit_for_safe_mass(costs, 0.5 * p, QuantileRule::kFloorIndex);
+    hi_c = limit_for_safe_mass(costs, std::min(1.0, 2.0 * p), QuantileRule::kFloorIndex);
   } else {
     Constellation root(net.base);
     lo_c = root.node(Constellation::root()).cost_lower;

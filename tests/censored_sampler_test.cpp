@@ -323,7 +323,7 @@ TEST_CASE("auto: exact in law whichever stage serves; the path and k are reporte
     }
   }
   CensoredSamplerOptions bad;
-  bad.auto_rejection_draws = -2;
+  bad.auto_rejection_draws = -3;
   CHECK_THAT(bad.validate(), Catch::StartsWith("auto_rejection_draws"));
   // censor(): the batch API, auto by default.
   const std::vector<Query> two(2, q);
@@ -436,7 +436,8 @@ TEST_CASE("batch: results are bit-identical for 1 and 2 threads in every mode",
     CAPTURE(to_string(mode));
     CensoredSamplerOptions o;
     o.mode = mode;
-    o.auto_rejection_draws = 2;  // auto: a fixed k (the online k depends on timing)
+    // auto keeps its default k (kAutoByDimension): a rule of the dimension alone, so that the
+    // default is reproducible from the seed (the online k depends on timing).
     o.count = 12;
     o.seed = 77;
     o.max_proposals = 20000;  // the no-safe-action query ends in kBudget for rejection
@@ -459,6 +460,8 @@ TEST_CASE("batch: results are bit-identical for 1 and 2 threads in every mode",
       }
       CHECK(one[q].stats.proposals == two[q].stats.proposals);
       CHECK(one[q].stats.query_index == q);
+      if (mode == SamplingMode::kAuto && queries[q].dim() <= 2)
+        for (const ActionReport& r : one[q].actions) CHECK(r.rejection_draws == 64);
     }
     // The batch equals the queries sampled one by one with their indices.
     const QueryResult single = sample_query(queries[2], o, 2);

@@ -63,6 +63,8 @@ double sigma(const MassEstimate& e) {
       return e.error;
     case ErrorKind::kRounding:
       return e.error;
+    case ErrorKind::kUpperBound:  // a bound, not a spread: no standard error to compare with
+      return kInf;
   }
   return kInf;
 }
@@ -214,6 +216,11 @@ TEST_CASE("dataset cases: every estimator against datasets/cdf-cases", "[mass_es
                                                                        : e.error;
       CAPTURE(where, n, e.probability, ref, e.error, e.relative_error);
       CHECK(e.status == MassStatus::kOk);
+      if (e.error_kind == ErrorKind::kUpperBound) {
+        // tilting-bound: a certified upper bound exp(ψ*), so it must lie above the reference.
+        CHECK(e.probability >= ref * (1.0 - 1e-9) - ref_error);
+        continue;
+      }
       CHECK(std::abs(e.probability - ref) <= bound + ref_error + 1e-300);
     }
   }
@@ -251,6 +258,18 @@ TEST_CASE("all estimators agree on random polytopes within their combined error"
             const MassEstimate& b = results[j].second;
             CAPTURE(d, m, seed, results[i].first, results[j].first, a.probability, b.probability,
                     a.error, b.error);
+            const bool a_bound = a.error_kind == ErrorKind::kUpperBound;
+            const bool b_bound = b.error_kind == ErrorKind::kUpperBound;
+            if (a_bound || b_bound) {
+              // An upper bound (tilting-bound) is compared as one: above the other estimate, up
+              // to that estimate's own error.
+              if (a_bound && b_bound) continue;
+              const MassEstimate& ub = a_bound ? a : b;
+              const MassEstimate& other = a_bound ? b : a;
+              CHECK(ub.probability >= other.probability - 5.0 * sigma(other) - 1e-12);
+              ++compared;
+              continue;
+            }
             CHECK(std::abs(a.probability - b.probability) <=
                   5.0 * std::hypot(sigma(a), sigma(b)) + 1e-12);
             ++compared;

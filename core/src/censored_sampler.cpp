@@ -67,6 +67,8 @@ std::string shape_key(const Query& q) {
                      q.cost->input_size());
 }
 constexpr std::int64_t kAutoMinDraws = 16, kAutoMaxDraws = 1'000'000, kAutoPriorDraws = 256;
+// kAutoByDimension's k for d ≤ 2 (censored_sampler.hpp: ski rental on the measured costs).
+constexpr std::int64_t kAutoSmallDimDraws = 64;
 
 }  // namespace
 
@@ -113,8 +115,9 @@ std::string CensoredSamplerOptions::validate() const {
                        join(mass_estimator_names()));
   if (const auto laws = walk_law_names(); !contains_name(laws, law))
     return fmt::format("law: unknown walk law '{}' (known: {})", law, join(laws));
-  if (auto_rejection_draws < -1)
-    return fmt::format("auto_rejection_draws: must be -1 (online) or >= 0 (got {})",
+  if (auto_rejection_draws < kAutoByDimension)
+    return fmt::format(
+        "auto_rejection_draws: must be -2 (by dimension), -1 (online) or >= 0 (got {})",
                        auto_rejection_draws);
   if (!contains_name(bounder_names(), bounder))
     return fmt::format("bounder: unknown bounder '{}' (known: {})", bounder, join(bounder_names()));
@@ -326,7 +329,9 @@ ActionReport CensoredSampler::sample_auto(std::uint64_t draw_index) {
   const std::int64_t t0 = steady_us();
   const std::string key = shape_key(query_);
   std::int64_t k = options_.auto_rejection_draws;
-  if (k < 0) {
+  if (k == CensoredSamplerOptions::kAutoByDimension) {
+    k = query_.dim() <= 2 ? kAutoSmallDimDraws : kAutoMaxDraws;
+  } else if (k == CensoredSamplerOptions::kAutoOnline) {
     std::lock_guard<std::mutex> lock(auto_costs_mutex());
     const AutoCosts& c = auto_costs()[key];
     if (c.tree_n > 0 && c.rejection_n > 0) {

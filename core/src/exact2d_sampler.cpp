@@ -11,6 +11,7 @@
 #include <limits>
 
 #include "constellation/error.hpp"
+#include "constellation/golden_section.hpp"
 #include "constellation/linear_constraints.hpp"
 #include "constellation/normal.hpp"
 
@@ -27,7 +28,6 @@ constexpr double kCellTolerance = 1e-14;  // relative agreement of one cell agai
 // (typically tens of cells); reaching it means the tolerance met rounding noise.
 constexpr int kMaxCells = 1 << 14;
 constexpr double kEps = std::numeric_limits<double>::epsilon();
-constexpr double kPhi = 0.61803398874989484820;  // golden ratio − 1
 
 // N-point Gauss–Legendre on [0, 1] from Boost.Math's rule on [−1, 1] (N even: no centre node).
 template <int N>
@@ -141,27 +141,13 @@ SliceMarginal2d::SliceMarginal2d(const Eigen::MatrixXd& B, const Eigen::VectorXd
   double lo = std::max(support_lo_, -R - 1e-9), hi = std::min(support_hi_, R + 1e-9);
   lo = std::min(lo, best_x);
   hi = std::max(hi, best_x);
-  double x1 = hi - kPhi * (hi - lo), x2 = lo + kPhi * (hi - lo);
-  double f1 = log_density(x1), f2 = log_density(x2);
   // The envelope only needs a point near the mode (its tangent is then nearly flat).
   const double mode_tol = method_ == Exact2dDraw::kTable ? 1e-13 : 1e-9;
-  for (int it = 0; it < 120 && hi - lo > mode_tol * (1.0 + std::abs(lo)); ++it) {
-    if (f1 < f2) {
-      lo = x1;
-      x1 = x2;
-      f1 = f2;
-      x2 = lo + kPhi * (hi - lo);
-      f2 = log_density(x2);
-    } else {
-      hi = x2;
-      x2 = x1;
-      f2 = f1;
-      x1 = hi - kPhi * (hi - lo);
-      f1 = log_density(x1);
-    }
-  }
-  double mode = f1 > f2 ? x1 : x2;
-  double log_max = std::max(f1, f2);
+  const GoldenSectionResult peak = golden_section_maximum(
+      [&](double t) { return log_density(t); }, lo, hi,
+      {.max_iterations = 120, .width_tolerance = mode_tol, .relative_width = true});
+  double mode = peak.x;
+  double log_max = peak.value;
   if (best_lf > log_max) {
     mode = best_x;
     log_max = best_lf;

@@ -116,10 +116,11 @@ Query make_entry(const CensorInputs& in, std::size_t q_index,
 }
 
 CensoredSamplerOptions sampler_options(const py::kwargs& kw) {
-  CensoredSamplerOptions o;  // the C++ defaults; None leaves them
+  CensoredSamplerOptions o = censor_defaults();  // the batch API's defaults; None leaves them
   static const std::vector<std::string> known{
       "mode",    "seed",    "time_limit_ms", "count", "threads",     "split",         "estimator",
-      "bounder", "sampler", "opportunistic", "law",   "node_budget", "max_proposals", "projection"};
+      "bounder", "sampler", "opportunistic", "law",   "node_budget", "max_proposals", "projection",
+      "auto_rejection_draws"};
   for (const auto& [key, value] : kw) {
     const auto k = key.cast<std::string>();
     if (std::find(known.begin(), known.end(), k) == known.end())
@@ -148,6 +149,7 @@ CensoredSamplerOptions sampler_options(const py::kwargs& kw) {
   set_string(get("law"), "law", o.law);
   set_int64(get("node_budget"), "node_budget", o.node_budget);
   set_int64(get("max_proposals"), "max_proposals", o.max_proposals);
+  set_int64(get("auto_rejection_draws"), "auto_rejection_draws", o.auto_rejection_draws);
   if (py::object p = get("projection"); !p.is_none()) {
     std::string name;
     set_string(p, "projection", name);
@@ -276,20 +278,20 @@ py::dict censor(const std::shared_ptr<Network>& network, py::object states, py::
 }  // namespace
 
 void bind_censor(py::module_& m) {
-  const CensoredSamplerOptions defaults;
+  const CensoredSamplerOptions defaults = censor_defaults();
   m.attr("source_names") = source_names();
   m.attr("outcome_names") = outcome_names();
   m.def("mode_names", &sampling_mode_names,
         "mode_names() -> list[str]\n\nThe censored sampler's modes (censor(mode=...)).");
   m.def(
-      "default_mode", [] { return std::string(to_string(CensoredSamplerOptions{}.mode)); },
-      "default_mode() -> str\n\nThe mode censor() uses when mode is None: the C++ "
-      "CensoredSamplerOptions default.");
+      "default_mode", [] { return std::string(to_string(censor_defaults().mode)); },
+      "default_mode() -> str\n\nThe mode censor() uses when mode is None: the C++ batch API's "
+      "default (censor_defaults()).");
   const std::string doc = fmt::format(
       R"doc(censor(network, states, means, stds_or_covariances, limit, *, lower=None, upper=None,
        linear_network=None, mode=None, seed=None, time_limit_ms=None, count=None, threads=None,
        split=None, estimator=None, bounder=None, sampler=None, opportunistic=None, law=None,
-       node_budget=None, max_proposals=None, projection=None) -> dict
+       node_budget=None, max_proposals=None, projection=None, auto_rejection_draws=None) -> dict
 
 The censored sampler over a batch of B states in one call: for each state q, actions from the
 policy N(means[q], Σ_q) restricted to the root box and to predicted cost network(states[q], a)
@@ -312,7 +314,8 @@ Arguments:
                        returned with source 'fallback' (unsafe, flagged).
   count                actions per state; None = 1 and per-action arrays lose the count axis.
   split, estimator, bounder, sampler, opportunistic, law, node_budget, max_proposals,
-  projection           the CensoredSamplerOptions fields of the same names (None = default);
+  projection, auto_rejection_draws
+                       the CensoredSamplerOptions fields of the same names (None = default);
                        `constellation sample --list` prints the accepted names.
 
 Returns a dict of NumPy arrays (K = count; without count the K axis is dropped):

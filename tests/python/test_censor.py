@@ -48,15 +48,17 @@ def test_equals_the_cli_sample_command(cli, query, mode):
         assert math.isnan(r["safe_mass_lower"][0]) and math.isnan(r["safe_mass_upper"][0])
 
 
-def test_default_mode_is_the_cpp_default(cli):
+def test_default_mode_is_the_batch_api_default(cli):
     q = load_query("small_2x4x1.json")
     a = constellation.censor(**q, seed=3, count=4)
     b = constellation.censor(**q, seed=3, count=4, mode=constellation.default_mode())
     assert a["mode"] == constellation.default_mode()
     np.testing.assert_array_equal(a["actions"], b["actions"])
-    # The CLI without --mode draws the same actions.
+    # The batch API's default is auto (reproducible from the seed with its default k); the CLI
+    # with --mode auto draws the same actions.
+    assert constellation.default_mode() == "auto"
     code, out, err = run_cli(cli, "sample", QUERIES / "small_2x4x1.json", "--count", 4,
-                             "--seed", 3)
+                             "--seed", 3, "--mode", "auto")
     assert code == 0, err
     assert a["actions"][0].tolist() == [s["action"] for s in out["samples"]]
 

@@ -11,15 +11,20 @@
 //   auto       docs/design.md §3.6, the front end a training loop should call: k rejection draws
 //              from N on I (from their own stream), and if none is safe the walk with an exact
 //              law (bound-trials, or exact-trials when `law` says so) on the query's tree.
-//              Both stages are exact and independent, so the action's law is exactly π. k is
-//              chosen online (ski rental): k = ⌈½ T_tree / c_rej⌉ clamped to [16, 10⁶], T_tree
-//              the running mean time of a tree-served action and c_rej that of one rejection
-//              proposal, measured per network shape in this process (256 until a tree action
-//              has been timed). Spending at most half the tree's expected time on rejection
-//              keeps auto within 1.5× of the tree when the safe mass is small, and close to
-//              rejection when it is large. ActionReport::source says which path served
-//              (rejection, or a tree source) and rejection_draws the k used. Because k depends
-//              on timing, set auto_rejection_draws for bit-reproducible runs.
+//              Both stages are exact and independent, so the action's law is exactly π.
+//              k (auto_rejection_draws): by default (kAutoByDimension) a rule of the action
+//              dimension alone, so that a seed fixes every action whatever the timing and the
+//              thread count: k = 64 for d ≤ 2 (ski rental, ½ T_tree / c_rej, with the fresh-tree
+//              first action measured at 30–300 µs against ~1 µs per rejection proposal on the
+//              62→8→8→1 and 68→64→64→1 networks; reports/bench/fresh-targets) and k = 10⁶ for
+//              d ≥ 3 (there a fresh tree was measured slower than rejection at every safe mass
+//              down to 1e-4). kAutoOnline chooses k online instead: k = ⌈½ T_tree / c_rej⌉
+//              clamped to [16, 10⁶] from the running mean wall time of a tree-served action and
+//              of one rejection proposal per network shape in this process (256 until a tree
+//              action has been timed); faster across safe masses, but then the actions depend
+//              on timing and are not reproducible from the seed. k ≥ 0 fixes it.
+//              ActionReport::source says which path served (rejection, or a tree source) and
+//              rejection_draws the k used.
 //   linear     Dalal et al. (2018)'s linear safety layer (linear_safety_layer.hpp): draw a from N
 //              on I and project it onto the model's safe half-space. NOT π: the model may be wrong
 //              (the seed paper's point), so the action may be unsafe under f; each action carries
@@ -104,8 +109,11 @@ struct CensoredSamplerOptions {
   // state; docs/design.md §3.5). Under the trial laws an explicit `opportunistic` applies to
   // the root only. auto: its tree stage uses bound-trials unless this is "exact-trials".
   std::string law = "algorithm1";
-  // auto: rejection draws before the tree; −1: chosen online (see the top).
-  std::int64_t auto_rejection_draws = -1;
+  // auto: rejection draws before the tree (see the top): k ≥ 0 fixed, kAutoByDimension (the
+  // default, reproducible from the seed) or kAutoOnline (from measured time, not reproducible).
+  static constexpr std::int64_t kAutoOnline = -1;
+  static constexpr std::int64_t kAutoByDimension = -2;
+  std::int64_t auto_rejection_draws = kAutoByDimension;
   std::int64_t node_budget = 2'000'000;
   // OpenMP threads for sample_batch; 0: the OpenMP default (omp_get_max_threads()).
   int threads = 0;
