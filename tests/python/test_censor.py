@@ -77,7 +77,9 @@ def batch_of_states(B, seed):
 def test_shapes_and_dtypes():
     B = 16
     q = batch_of_states(B, seed=1)
-    r = constellation.censor(**q, seed=9)
+    # walk: every state gets a tree, so the safe-mass interval is defined (auto, the default,
+    # builds no tree when its rejection stage serves, and reports NaN there).
+    r = constellation.censor(**q, seed=9, mode="walk")
     assert r["actions"].shape == (B, 2) and r["actions"].dtype == np.float64
     for key in ("cost", "log_density", "microseconds"):
         assert r[key].shape == (B,) and r[key].dtype == np.float64, key
@@ -94,7 +96,7 @@ def test_shapes_and_dtypes():
     assert (f <= q["limit"]).all() and not r["unsafe"].any()
     assert (r["safe_mass_upper"] > 0).all()  # lazily built: lower may still be 0
     assert (r["safe_mass_lower"] <= r["safe_mass_upper"]).all()
-    r3 = constellation.censor(**q, seed=9, count=3)
+    r3 = constellation.censor(**q, seed=9, count=3, mode="walk")
     assert r3["actions"].shape == (B, 3, 2) and r3["cost"].shape == (B, 3)
     np.testing.assert_array_equal(r3["actions"][:, 0], r["actions"])
 
