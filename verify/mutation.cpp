@@ -102,7 +102,7 @@ std::string mutate_tree(Constellation& tree, Mutation m) {
     case Mutation::kChildProbability: {
       const double step = std::log(kChildProbabilityFactor);
       for (NodeId id = 1; id < tree.size(); ++id) {
-        Node& n = tree.mutable_node(id);
+        Node& n = tree.node_for_mutation_testing(id);
         if (std::isfinite(n.log_weight)) n.log_weight += (n.key >> 17) % 2 == 0 ? step : -step;
       }
       return fmt::format("{} child weights scaled by 1.02^(±1)", tree.size() - 1);
@@ -121,7 +121,7 @@ std::string mutate_tree(Constellation& tree, Mutation m) {
       // it and from every ancestor (the split leaf's other child is its dead unsafe part, so the
       // leaf itself must lose the weight for the walk to avoid it).
       for (NodeId a = best; a != kNoNode; a = tree.node(a).parent) {
-        Node& n = tree.mutable_node(a);
+        Node& n = tree.node_for_mutation_testing(a);
         n.log_weight = a == best ? kNegInf : log_diff_exp(n.log_weight, removed);
         if (std::isnan(n.log_weight)) n.log_weight = kNegInf;
       }
@@ -129,7 +129,7 @@ std::string mutate_tree(Constellation& tree, Mutation m) {
     }
     case Mutation::kShrinkBounds: {
       for (NodeId id = 0; id < tree.size(); ++id) {
-        Node& n = tree.mutable_node(id);
+        Node& n = tree.node_for_mutation_testing(id);
         if (!std::isfinite(n.cost_lower) || !std::isfinite(n.cost_upper)) continue;
         const double w = n.cost_upper - n.cost_lower;
         n.cost_lower += 0.5 * kShrinkFraction * w;

@@ -882,6 +882,195 @@ bool tilting_psi_system(const TiltingSetup& s, const Eigen::VectorXd& y, const E
   return true;
 }
 
+namespace {
+
+// prepare_tilting's steps, in order: reduce the white region's rows, find an interior start,
+// solve for the saddle point (Newton from the parent's or the cold start, else a smoothing
+// homotopy), then certify the bound ψ*.
+
+enum class Reduced { kEmpty, kTrivial, kGroups };
+
+// The rows that constrain anything, reduced by GGE (facets preferred as pivots when rows are
+// merged) and, when rows were merged, tightened by their projections: redundant, valid bounds
+// that make the early intervals exact. Fills s's reduction fields and `red`.
+Reduced reduce_rows(const LinearConstraints& w, const TiltingOptions& options, TiltingSetup* s,
+                    Reduction* red) {
+  // Rows with two infinite limits constrain nothing.
+  std::vector<int> keep;
+  for (int i = 0; i < w.rows(); ++i)
+    if (std::isfinite(w.lower[i]) || std::isfinite(w.upper[i])) keep.push_back(i);
+  const int m = static_cast<int>(keep.size()), n = s->white_dim;
+  if (m == 0) {
+    s->solve = TiltingSolve::kTrivial;
+    s->pivots = 0;
+    s->rotation.resize(0, n);
+    s->group_begin.assign(1, 0);
+    s->psi_star = 0.0;
+    return Reduced::kTrivial;
+  }
+  Eigen::MatrixXd B(m, n);
+  Eigen::VectorXd lo(m), hi(m);
+  for (int i = 0; i < m; ++i) {
+    B.row(i) = w.A.row(keep[i]);
+    lo[i] = w.lower[keep[i]];
+    hi[i] = w.upper[keep[i]];
+  }
+
+  // With more rows than white dimensions some rows are merged: prefer facets as pivots.
+  std::vector<char> facet(m, 1);
+  if (options.prefer_facets && m > n) facet = facet_rows(B, lo, hi, &s->lp_solves);
+  *red = gge_reduce(B, lo, hi, facet);
+  const int r = static_cast<int>(red->groups.size());
+  s->pivots = r;
+  s->rotation = red->rotation;
+  s->merged_rows = red->merged;
+
+  if (options.tighten_projection && red->merged > 0) {
+    Eigen::VectorXd plo, phi;
+    if (!projection_bounds(red->groups, &plo, &phi, &s->lp_solves)) return Reduced::kEmpty;
+    for (int k = 0; k < r; ++k) {
+      if (!std::isfinite(plo[k]) && !std::isfinite(phi[k])) continue;
+      Piece p;
+      p.coef = Eigen::VectorXd::Zero(k);
+      p.lower = plo[k];
+      p.upper = phi[k];
+      p.row = -1;
+      red->groups[k].push_back(std::move(p));
+    }
+  }
+  store_groups(red->groups, s);
+  return Reduced::kGroups;
+}
+
+// Feasibility: the GGE point, else the LP point of largest inscribed ball. False: empty (or of
+// measure zero).
+bool interior_start(const Reduction& red, TiltingSetup* s, Eigen::VectorXd* yhat) {
+  if (sequential_means(red.groups, yhat)) return true;
+  Eigen::VectorXd ylp;
+  const double radius = interior_point(red.groups, &ylp, &s->lp_solves);
+  // radius < 0: proven empty; 0 < radius ≤ 1e-9: measure zero; 0 with solver trouble is
+  // treated as empty too (the LP found no interior point).
+  if (radius <= kEmptyRadius) return false;
+  *yhat = ylp;
+  return strictly_inside(*s, *yhat);
+}
+
+// 1. Newton on the exact system (Botev's case: ψ smooth at the saddle), from the parent's saddle
+//    point mapped through white coordinates when that start is better than the cold one, then
+//    from the cold start (ŷ, 0). A converged point is a global saddle even on a kink: the active
+//    pieces' function is concave with zero gradient there and bounds ψ.
+bool newton_from_starts(const TiltingSetup* parent, const Eigen::VectorXd& y_cold,
+                        const Eigen::VectorXd& mu_cold, const TiltingOptions& options,
+                        TiltingSetup* s, Eigen::VectorXd* y, Eigen::VectorXd* mu) {
+  bool solved = false;
+  if (parent && !parent->is_empty() && parent->pivots >= 2 && parent->white_dim == s->white_dim) {
+    const int p = static_cast<int>(y_cold.size());
+    const Eigen::VectorXd z = parent->rotation.transpose() * parent->y_star;
+    const Eigen::VectorXd nu = parent->rotation.transpose() * parent->mu_star;
+    *y = (s->rotation * z).head(p);
+    *mu = (s->rotation * nu).head(p);
+    // Pull y into the region along the segment from the interior cold start.
+    const Eigen::VectorXd y0 = *y;
+    for (double t = 0.5; !strictly_inside(*s, *y) && t > 1e-3; t *= 0.5)
+      *y = y_cold + t * (y0 - y_cold);
+    double psi_w, psi_c;
+    Eigen::VectorXd Fw, Fc;
+    const bool ok_w =
+        strictly_inside(*s, *y) && tilting_psi_system(*s, *y, *mu, &psi_w, &Fw, nullptr);
+    const bool ok_c = tilting_psi_system(*s, y_cold, mu_cold, &psi_c, &Fc, nullptr);
+    if (ok_w && (!ok_c || Fw.squaredNorm() < Fc.squaredNorm())) {
+      solved = newton_saddle(*s, options.max_newton_iterations, options.tolerance, 0.0, y, mu,
+                             &s->newton_iterations) &&
+               strictly_inside(*s, *y);
+      s->warm_started = solved;
+    }
+  }
+  if (!solved) {
+    *y = y_cold;
+    *mu = mu_cold;
+    solved = newton_saddle(*s, options.max_newton_iterations, options.tolerance, 0.0, y, mu,
+                           &s->newton_iterations) &&
+             strictly_inside(*s, *y);
+  }
+  return solved;
+}
+
+// 2. The saddle lies on a kink of the merged intervals (or Newton failed from its start): a
+//    homotopy on ψ_τ (log-sum-exp limits, smooth and still convex–concave), τ = 10^−1 … 10^−8,
+//    each stage by Newton from the previous stage's point, else by the damped ascent on φ_τ.
+//    Stages are limited by rounding: ∇ψ_τ varies on the scale τ, so its tolerance is
+//    max(tol, 1e-15/τ). Sets s->solve; returns the last τ reached (0 if none).
+double smoothing_homotopy(const Eigen::VectorXd& y_cold, const Eigen::VectorXd& mu_cold,
+                          const TiltingOptions& options, TiltingSetup* s, Eigen::VectorXd* y,
+                          Eigen::VectorXd* mu) {
+  const auto p = y_cold.size();
+  if (!strictly_inside(*s, *y) || !tilting_psi_system(*s, *y, *mu, nullptr, nullptr, nullptr)) {
+    *y = y_cold;
+    *mu = mu_cold;
+  }
+  double tau_final = 0.0;
+  bool all_stages = true, used_ascent = false;
+  for (double tau = 1e-1; tau >= 0.99e-8; tau *= 0.1) {
+    const double tol = std::max(options.tolerance, 1e-15 / tau);
+    Eigen::VectorXd y2 = *y, mu2 = *mu;
+    bool ok = newton_saddle(*s, options.max_newton_iterations, tol, tau, &y2, &mu2,
+                            &s->newton_iterations) &&
+              strictly_inside(*s, y2);
+    if (!ok) {
+      y2 = *y;
+      ok = ascent_saddle(*s, options.max_fallback_iterations, tol, tau, &y2, &mu2,
+                         &s->fallback_iterations) &&
+           mu2.size() == p;
+      used_ascent = used_ascent || ok;
+    }
+    if (!ok) {
+      all_stages = false;
+      break;
+    }
+    *y = y2;
+    *mu = mu2;
+    tau_final = tau;
+  }
+  s->solve = !all_stages   ? TiltingSolve::kNotConverged
+             : used_ascent ? TiltingSolve::kFallback
+                           : TiltingSolve::kSmoothed;
+  return tau_final;
+}
+
+// ψ at the solved point, and after a homotopy the certified bound: ψ ≥ ψ_τ pointwise (the
+// smoothed interval is inside the exact one), and y* maximises ψ_τ(·, μ*); so
+// sup_y ψ(·, μ*) ≤ ψ_τ(y*, μ*) + the largest lift of the limits,
+// Σ_k τ (log n_a α_k + log n_b β_k), evaluated at y* (where the supremum is attained). Sets
+// s->kkt_residual.
+double certified_log_bound(const Eigen::VectorXd& y, const Eigen::VectorXd& mu, double tau_final,
+                           TiltingSetup* s) {
+  const int r = s->pivots, p = r - 1;
+  Eigen::VectorXd F;
+  double psi = -kInf;
+  tilting_psi_system(*s, y, mu, &psi, &F, nullptr);
+  s->kkt_residual = F.size() ? F.lpNorm<Eigen::Infinity>() : 0.0;
+  if (tau_final <= 0.0) return psi;
+  double psi_tau = -kInf;
+  tilting_psi_system(*s, y, mu, &psi_tau, nullptr, nullptr, tau_final);
+  double lift = 0.0;
+  for (int k = 0; k < r; ++k) {
+    int na = 0, nb = 0;
+    for (int q = s->group_begin[k]; q < s->group_begin[k + 1]; ++q) {
+      na += std::isfinite(s->lower[q]);
+      nb += std::isfinite(s->upper[q]);
+    }
+    double a, b;
+    s->interval(k, y.data(), &a, &b);
+    const double mk = k < p ? mu[k] : 0.0;
+    const TruncatedMoments t = truncated_moments(a - mk, b - mk);
+    lift += tau_final *
+            ((na > 1 ? std::log(na) * t.alpha : 0.0) + (nb > 1 ? std::log(nb) * t.beta : 0.0));
+  }
+  return std::max(psi, psi_tau + lift);
+}
+
+}  // namespace
+
 std::shared_ptr<const TiltingSetup> prepare_tilting(const Gaussian& g,
                                                     const LinearConstraints& region,
                                                     const TiltingOptions& options,
@@ -901,81 +1090,22 @@ std::shared_ptr<const TiltingSetup> prepare_tilting(const Gaussian& g,
   const WhiteRegion white = normalized_white_region(g, region);
   if (white.empty) return s;
 
-  // Rows with two infinite limits constrain nothing.
-  const LinearConstraints& w = white.constraints;
-  std::vector<int> keep;
-  for (int i = 0; i < w.rows(); ++i)
-    if (std::isfinite(w.lower[i]) || std::isfinite(w.upper[i])) keep.push_back(i);
-  const int m = static_cast<int>(keep.size()), n = s->white_dim;
-  if (m == 0) {
-    s->solve = TiltingSolve::kTrivial;
-    s->pivots = 0;
-    s->rotation.resize(0, n);
-    s->group_begin.assign(1, 0);
-    s->psi_star = 0.0;
+  Reduction red;
+  switch (reduce_rows(white.constraints, options, s.get(), &red)) {
+    case Reduced::kEmpty:
+      s->solve = TiltingSolve::kEmpty;
+      return s;
+    case Reduced::kTrivial:
+      return s;
+    case Reduced::kGroups:
+      break;
+  }
+  Eigen::VectorXd yhat;
+  if (!interior_start(red, s.get(), &yhat)) {
+    s->solve = TiltingSolve::kEmpty;
     return s;
   }
-  Eigen::MatrixXd B(m, n);
-  Eigen::VectorXd lo(m), hi(m);
-  for (int i = 0; i < m; ++i) {
-    B.row(i) = w.A.row(keep[i]);
-    lo[i] = w.lower[keep[i]];
-    hi[i] = w.upper[keep[i]];
-  }
-
-  // With more rows than white dimensions some rows are merged: prefer facets as pivots.
-  std::vector<char> facet(m, 1);
-  if (options.prefer_facets && m > n) facet = facet_rows(B, lo, hi, &s->lp_solves);
-  Reduction red = gge_reduce(B, lo, hi, facet);
-  const int r = static_cast<int>(red.groups.size());
-  s->pivots = r;
-  s->rotation = red.rotation;
-  s->merged_rows = red.merged;
-
-  // Projection tightening: redundant, valid bounds that make the early intervals exact.
-  if (options.tighten_projection && red.merged > 0) {
-    Eigen::VectorXd plo, phi;
-    if (!projection_bounds(red.groups, &plo, &phi, &s->lp_solves)) {
-      s->solve = TiltingSolve::kEmpty;
-      return s;
-    }
-    for (int k = 0; k < r; ++k) {
-      if (!std::isfinite(plo[k]) && !std::isfinite(phi[k])) continue;
-      Piece p;
-      p.coef = Eigen::VectorXd::Zero(k);
-      p.lower = plo[k];
-      p.upper = phi[k];
-      p.row = -1;
-      red.groups[k].push_back(std::move(p));
-    }
-  }
-  store_groups(red.groups, s.get());
-
-  // Feasibility: the GGE point, else the LP point of largest inscribed ball.
-  Eigen::VectorXd yhat;
-  bool inside = sequential_means(red.groups, &yhat);
-  if (!inside) {
-    Eigen::VectorXd ylp;
-    const double radius = interior_point(red.groups, &ylp, &s->lp_solves);
-    if (radius <= kEmptyRadius) {
-      // radius < 0: proven empty; 0 < radius ≤ 1e-9: measure zero; 0 with solver trouble is
-      // treated as empty too (the LP found no interior point).
-      s->solve = TiltingSolve::kEmpty;
-      return s;
-    }
-    yhat = ylp;
-    if (!strictly_inside(*s, yhat)) {
-      s->solve = TiltingSolve::kEmpty;
-      return s;
-    }
-  }
-
-  auto finish_last = [&](Eigen::VectorXd& yfull) {
-    double a, b;
-    s->interval(r - 1, yfull.data(), &a, &b);
-    yfull[r - 1] = truncated_moments(a, b).mean;
-  };
-
+  const int r = s->pivots;
   if (r == 1) {
     double a, b;
     s->interval(0, yhat.data(), &a, &b);
@@ -987,108 +1117,20 @@ std::shared_ptr<const TiltingSetup> prepare_tilting(const Gaussian& g,
   }
 
   const int p = r - 1;
-  Eigen::VectorXd y, mu;
-  bool solved = false;
-  // 1. Newton on the exact system (Botev's case: ψ smooth at the saddle), from the parent's
-  //    saddle point mapped through white coordinates when that start is better than the cold
-  //    one, then from the cold start (ŷ, 0). A converged point is a global saddle even on a
-  //    kink: the active pieces' function is concave with zero gradient there and bounds ψ.
   const Eigen::VectorXd y_cold = yhat.head(p), mu_cold = Eigen::VectorXd::Zero(p);
-  if (parent && !parent->is_empty() && parent->pivots >= 2 && parent->white_dim == n) {
-    const Eigen::VectorXd z = parent->rotation.transpose() * parent->y_star;
-    const Eigen::VectorXd nu = parent->rotation.transpose() * parent->mu_star;
-    y = (s->rotation * z).head(p);
-    mu = (s->rotation * nu).head(p);
-    // Pull y into the region along the segment from the interior cold start.
-    const Eigen::VectorXd y0 = y;
-    for (double t = 0.5; !strictly_inside(*s, y) && t > 1e-3; t *= 0.5)
-      y = y_cold + t * (y0 - y_cold);
-    double psi_w, psi_c;
-    Eigen::VectorXd Fw, Fc;
-    const bool ok_w = strictly_inside(*s, y) && tilting_psi_system(*s, y, mu, &psi_w, &Fw, nullptr);
-    const bool ok_c = tilting_psi_system(*s, y_cold, mu_cold, &psi_c, &Fc, nullptr);
-    if (ok_w && (!ok_c || Fw.squaredNorm() < Fc.squaredNorm())) {
-      solved = newton_saddle(*s, options.max_newton_iterations, options.tolerance, 0.0, &y, &mu,
-                             &s->newton_iterations) &&
-               strictly_inside(*s, y);
-      s->warm_started = solved;
-    }
-  }
-  if (!solved) {
-    y = y_cold;
-    mu = mu_cold;
-    solved = newton_saddle(*s, options.max_newton_iterations, options.tolerance, 0.0, &y, &mu,
-                           &s->newton_iterations) &&
-             strictly_inside(*s, y);
-  }
+  Eigen::VectorXd y, mu;
   double tau_final = 0.0;
-  if (solved) {
+  if (newton_from_starts(parent, y_cold, mu_cold, options, s.get(), &y, &mu))
     s->solve = TiltingSolve::kNewton;
-  } else {
-    // 2. The saddle lies on a kink of the merged intervals (or Newton failed from its start):
-    //    a homotopy on ψ_τ (log-sum-exp limits, smooth and still convex–concave), τ = 10^−1 …
-    //    10^−8, each stage by Newton from the previous stage's point, else by the damped
-    //    ascent on φ_τ. Stages are limited by rounding: ∇ψ_τ varies on the scale τ, so its
-    //    tolerance is max(tol, 1e-15/τ).
-    if (!strictly_inside(*s, y) || !tilting_psi_system(*s, y, mu, nullptr, nullptr, nullptr)) {
-      y = y_cold;
-      mu = mu_cold;
-    }
-    bool all_stages = true, used_ascent = false;
-    for (double tau = 1e-1; tau >= 0.99e-8; tau *= 0.1) {
-      const double tol = std::max(options.tolerance, 1e-15 / tau);
-      Eigen::VectorXd y2 = y, mu2 = mu;
-      bool ok = newton_saddle(*s, options.max_newton_iterations, tol, tau, &y2, &mu2,
-                              &s->newton_iterations) &&
-                strictly_inside(*s, y2);
-      if (!ok) {
-        y2 = y;
-        ok = ascent_saddle(*s, options.max_fallback_iterations, tol, tau, &y2, &mu2,
-                           &s->fallback_iterations) &&
-             mu2.size() == p;
-        used_ascent = used_ascent || ok;
-      }
-      if (!ok) {
-        all_stages = false;
-        break;
-      }
-      y = y2;
-      mu = mu2;
-      tau_final = tau;
-    }
-    s->solve = !all_stages   ? TiltingSolve::kNotConverged
-               : used_ascent ? TiltingSolve::kFallback
-                             : TiltingSolve::kSmoothed;
-  }
-  Eigen::VectorXd F;
-  double psi = -kInf;
-  tilting_psi_system(*s, y, mu, &psi, &F, nullptr);
-  s->kkt_residual = F.size() ? F.lpNorm<Eigen::Infinity>() : 0.0;
-  if (tau_final > 0.0) {
-    // ψ ≥ ψ_τ pointwise (the smoothed interval is inside the exact one), and y* maximises
-    // ψ_τ(·, μ*); so sup_y ψ(·, μ*) ≤ ψ_τ(y*, μ*) + the largest lift of the limits,
-    // Σ_k τ (log n_a α_k + log n_b β_k), evaluated at y* (where the supremum is attained).
-    double psi_tau = -kInf;
-    tilting_psi_system(*s, y, mu, &psi_tau, nullptr, nullptr, tau_final);
-    double lift = 0.0;
-    for (int k = 0; k < r; ++k) {
-      int na = 0, nb = 0;
-      for (int q = s->group_begin[k]; q < s->group_begin[k + 1]; ++q) {
-        na += std::isfinite(s->lower[q]);
-        nb += std::isfinite(s->upper[q]);
-      }
-      double a, b;
-      s->interval(k, y.data(), &a, &b);
-      const double mk = k < p ? mu[k] : 0.0;
-      const TruncatedMoments t = truncated_moments(a - mk, b - mk);
-      lift += tau_final *
-              ((na > 1 ? std::log(na) * t.alpha : 0.0) + (nb > 1 ? std::log(nb) * t.beta : 0.0));
-    }
-    psi = std::max(psi, psi_tau + lift);
-  }
+  else
+    tau_final = smoothing_homotopy(y_cold, mu_cold, options, s.get(), &y, &mu);
+  const double psi = certified_log_bound(y, mu, tau_final, s.get());
+
   s->y_star.resize(r);
   s->y_star.head(p) = y;
-  finish_last(s->y_star);
+  double a, b;  // the last coordinate at its truncated mean given the others
+  s->interval(r - 1, s->y_star.data(), &a, &b);
+  s->y_star[r - 1] = truncated_moments(a, b).mean;
   s->mu_star = Eigen::VectorXd::Zero(r);
   s->mu_star.head(p) = mu;
   s->psi_star = psi;

@@ -1,5 +1,5 @@
-// The constellation (seed paper §3 "Constellations", docs/design.md §1–§2): the lazily built tree of
-// stars of one query — a cost network conditioned on the state, the policy's Gaussian N(μ, Σ),
+// The constellation (seed paper §3 "Constellations", docs/design.md §1–§2): the lazily built tree
+// of stars of one query — a cost network conditioned on the state, the policy's Gaussian N(μ, Σ),
 // the root box I and the cost limit C. Children partition their parent's polytope, so the leaves
 // partition I into the activation regions of f; the tree persists across draws for the query.
 //
@@ -11,15 +11,15 @@
 // Weights (docs/design.md §2). For a frontier node (no children) the weight is
 //     w(s) = mass(s)   if s is safe or unresolved,   0   if s is dead;
 // for an internal node w(s) = Σ_children w(child). With additive masses this is exactly
-// mass(s) − known_unsafe(s), docs/design.md's definition; computing it as a sum of positive frontier
-// masses instead of a difference avoids the cancellation that makes mass − known_unsafe
+// mass(s) − known_unsafe(s), docs/design.md's definition; computing it as a sum of positive
+// frontier masses instead of a difference avoids the cancellation that makes mass − known_unsafe
 // meaningless when the safe mass is 1e-6 of the mass and the estimator has relative error 1e-3.
 // Consequences: child probabilities w(c)/w(parent) telescope, so the probability of walking
 // from the root to node t is exactly w(t)/w(root) (log_path_probability()).
 // All masses are kept as logs (N(P) down to 1e-300 and far below stays finite).
 //
-// Deadness is structural (docs/design.md §2): a node is dead when it is unsafe (c_lo > C), empty (no
-// child on either side, or an empty safe part), or all its children are dead — never because a
+// Deadness is structural (docs/design.md §2): a node is dead when it is unsafe (c_lo > C), empty
+// (no child on either side, or an empty safe part), or all its children are dead — never because a
 // mass rounds to zero. A dead root proves that no x ∈ I has f(x) ≤ C.
 //
 // Reproducibility: the tree's structure is a deterministic function of the node (the splitting
@@ -306,8 +306,13 @@ class Constellation {
   void record_unsafe_draw(NodeId id, const Eigen::Ref<const Eigen::VectorXd>& x, double cost);
   // The least-unsafe draw recorded anywhere in the tree (kNoNode if none).
   NodeId best_unsafe_node() const { return best_unsafe_node_; }
-  // Mutable node access for the samplers' caches (draw_cache). Never changes the tree's law.
+  // Mutable node access for the samplers' caches (draw_cache). Callers must not change
+  // anything that enters the tree's law (weights, masses, bounds, structure).
   Node& mutable_node(NodeId id) { return nodes_[static_cast<std::size_t>(id)]; }
+  // Test seam, for verify/mutation.cpp only: full write access to a node so that the
+  // verification study can break the tree's law on purpose (a scaled child weight, an ignored
+  // safe part, …) and show that its statistics catch it. Never call it from a sampler.
+  Node& node_for_mutation_testing(NodeId id) { return nodes_[static_cast<std::size_t>(id)]; }
   // Microseconds on the steady clock (the deadlines' clock).
   static std::int64_t now_us();
 
