@@ -1,6 +1,6 @@
 // `constellation eval NET --input x1,x2,... [--state s1,...]`: the network's output at one
-// input. With --state the network is first conditioned on the state (docs/design.md §1) and --input is
-// the action. A network with an input domain (every .nnet file; JSON files with
+// input. With --state the network is first conditioned on the state (docs/design.md §1) and --input
+// is the action. A network with an input domain (every .nnet file; JSON files with
 // input_lower/input_upper) is evaluated at the input clipped to the domain, as the .nnet
 // format defines, and the output says whether clipping changed anything.
 #include <fmt/format.h>

@@ -1,7 +1,7 @@
 // `constellation mass QUERY.json [--nodes N]`: the constellation's safe-mass interval after N
 // expansions (largest weight first): P(policy action is safe) = N(I ∩ S)/N(I) ∈ [lower, upper],
-// lower = proven-safe mass, upper = mass not proven unsafe (docs/design.md §2), up to the estimator's
-// error. --nodes 0 gives the root's interval; a resolved tree gives lower = upper.
+// lower = proven-safe mass, upper = mass not proven unsafe (docs/design.md §2), up to the
+// estimator's error. --nodes 0 gives the root's interval; a resolved tree gives lower = upper.
 #include <fmt/format.h>
 
 #include <memory>

@@ -116,9 +116,9 @@ const RegisterCommand kRegister{Command{
           ->capture_default_str();
       app.add_option("--max-proposals", s.max_proposals, "rejection: proposals per action")
           ->capture_default_str();
-      app.add_option(
-             "--auto-rejection-draws", s.auto_rejection_draws,
-             "auto: rejection draws before the tree (-2: by dimension, reproducible; -1: chosen online from measured time, not reproducible)")
+      app.add_option("--auto-rejection-draws", s.auto_rejection_draws,
+                     "auto: rejection draws before the tree (-2: by dimension, reproducible; -1: "
+                     "chosen online from measured time, not reproducible)")
           ->capture_default_str();
       app.add_flag("--fresh", o->fresh,
                    "draw each of the --count actions on a new tree with its own streams");

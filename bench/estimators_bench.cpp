@@ -119,8 +119,8 @@ BenchCase make_factor_case(int d, int m, double target) {
 }
 
 // Best available log-mass of a random case.
-double reference_log_mass(const Gaussian& g, const LinearConstraints& region, std::int64_t genz_samples,
-                          bool& exact) {
+double reference_log_mass(const Gaussian& g, const LinearConstraints& region,
+                          std::int64_t genz_samples, bool& exact) {
   RandomStream rng(99, derive_stream(StreamPurpose::kMassEstimate, 4242));
   exact = true;
   const int d = g.dim();
@@ -244,7 +244,8 @@ void exact2d_throughput(benchmark::State& state) {
         c.A.row(i) = a.transpose();
         const double sd = std::sqrt(a.dot(g.covariance() * a));
         c.upper[i] = a.dot(centre) + (0.3 + 2.5 * rng.uniform()) * sd;
-        c.lower[i] = rng.uniform() < 0.25 ? a.dot(centre) - (0.3 + 2.5 * rng.uniform()) * sd : -kInf;
+        c.lower[i] =
+            rng.uniform() < 0.25 ? a.dot(centre) - (0.3 + 2.5 * rng.uniform()) * sd : -kInf;
       }
       out.push_back({std::move(g), std::move(c)});
     }

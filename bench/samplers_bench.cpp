@@ -107,8 +107,8 @@ void BM_Sampler(benchmark::State& state, const std::string& name) {
     accepted += t.accepted;
     if (t.status != SampleStatus::kOk) state.SkipWithError("sampler did not finish");
   }
-  state.counters["draws_per_s"] = benchmark::Counter(static_cast<double>(draws),
-                                                     benchmark::Counter::kIsRate);
+  state.counters["draws_per_s"] =
+      benchmark::Counter(static_cast<double>(draws), benchmark::Counter::kIsRate);
   state.counters["acceptance"] =
       proposals > 0 ? static_cast<double>(accepted) / static_cast<double>(proposals) : 0.0;
   state.counters["mass"] = std::exp(p.log_mass);
@@ -229,7 +229,12 @@ BENCHMARK(BM_TiltingSetup)
     ->ArgsProduct({{2, 5, 10}, {0, 1, 2}})
     ->ArgNames({"d", "mass"})
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_TiltingTail1e20)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TiltingTail1e20)
+    ->Arg(250)
+    ->Arg(500)
+    ->Arg(1000)
+    ->Arg(2000)
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WarmStart)
     ->ArgsProduct({{0, 1}, {5, 10}})
     ->ArgNames({"warm", "d"})

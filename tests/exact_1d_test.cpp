@@ -1,5 +1,6 @@
 // Tests of exact_1d.cpp: the merged-interval estimator (any m, d = 1) against closed forms in
-// both tails, and the one-factor reference against datasets/cdf-cases/README.md B2, B2', B3, B10, B11.
+// both tails, and the one-factor reference against datasets/cdf-cases/README.md B2, B2', B3, B10,
+// B11.
 #include "constellation/exact_1d.hpp"
 
 #include <catch2/catch.hpp>

@@ -3,9 +3,8 @@
 // autocorrelation time), |z| < 5.
 #include "constellation/gibbs_sampler.hpp"
 
-#include <catch2/catch.hpp>
-
 #include <Eigen/Dense>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
 

@@ -169,8 +169,8 @@ TEST_CASE("estimate(): shape, dimension and covariance checks; empty short-cut",
 }
 
 TEST_CASE("dataset cases: every estimator against datasets/cdf-cases", "[mass_estimator]") {
-  // Every file of datasets/cdf-cases (the cases of datasets/cdf-cases/README.md), every estimator whose
-  // domain covers it: |p − reference| ≤ bound + reference_abs_error, with bound = error for
+  // Every file of datasets/cdf-cases (the cases of datasets/cdf-cases/README.md), every estimator
+  // whose domain covers it: |p − reference| ≤ bound + reference_abs_error, with bound = error for
   // exact methods (rounding), 5σ for mc and genz ((5/3)·error for a 3σ error).
   const std::filesystem::path dir =
       std::filesystem::path(CONSTELLATION_SOURCE_DIR) / "datasets/cdf-cases";
@@ -206,8 +206,9 @@ TEST_CASE("dataset cases: every estimator against datasets/cdf-cases", "[mass_es
     for (const std::string& n : mass_estimator_names()) {
       const auto est = make_mass_estimator(n);
       if (!est->supports_dimension(d)) continue;
-      // genz's stated domain is d ≤ ~20 (datasets/cdf-cases/README.md, item 4): at d = 50 (B8) the lattice
-      // misses the integrand's peak and the spread over shifts no longer measures the error.
+      // genz's stated domain is d ≤ ~20 (datasets/cdf-cases/README.md, item 4): at d = 50 (B8) the
+      // lattice misses the integrand's peak and the spread over shifts no longer measures the
+      // error.
       if (n == "genz" && d > 20) continue;
       RandomStream rng(20261213, derive_stream(StreamPurpose::kMassEstimate, 900, files));
       const MassEstimate e = est->estimate(g, c, rng);

@@ -118,7 +118,7 @@ std::string CensoredSamplerOptions::validate() const {
   if (auto_rejection_draws < kAutoByDimension)
     return fmt::format(
         "auto_rejection_draws: must be -2 (by dimension), -1 (online) or >= 0 (got {})",
-                       auto_rejection_draws);
+        auto_rejection_draws);
   if (!contains_name(bounder_names(), bounder))
     return fmt::format("bounder: unknown bounder '{}' (known: {})", bounder, join(bounder_names()));
   if (!sampler.empty() && !contains_name(truncated_sampler_names(), sampler))

@@ -106,7 +106,8 @@ LinearCostModel tangent_cost_model(const Network& cost,
     throw InvalidInput(fmt::format("tangent: output {} out of range (the network has {})", output,
                                    cost.output_size()));
   // Forward pass carrying the Jacobian: on the activation region of `point`, every ReLU is the
-  // identity or zero, so f is the affine map J x + (f(point) − J point) there (docs/design.md §1 leaf).
+  // identity or zero, so f is the affine map J x + (f(point) − J point) there (docs/design.md §1
+  // leaf).
   Eigen::VectorXd h = point;
   Eigen::MatrixXd J = Eigen::MatrixXd::Identity(point.size(), point.size());
   for (int k = 0; k < cost.num_layers(); ++k) {

@@ -118,9 +118,9 @@ Query make_entry(const CensorInputs& in, std::size_t q_index,
 CensoredSamplerOptions sampler_options(const py::kwargs& kw) {
   CensoredSamplerOptions o = censor_defaults();  // the batch API's defaults; None leaves them
   static const std::vector<std::string> known{
-      "mode",    "seed",    "time_limit_ms", "count", "threads",     "split",         "estimator",
-      "bounder", "sampler", "opportunistic", "law",   "node_budget", "max_proposals", "projection",
-      "auto_rejection_draws"};
+      "mode",  "seed",        "time_limit_ms", "count",      "threads",
+      "split", "estimator",   "bounder",       "sampler",    "opportunistic",
+      "law",   "node_budget", "max_proposals", "projection", "auto_rejection_draws"};
   for (const auto& [key, value] : kw) {
     const auto k = key.cast<std::string>();
     if (std::find(known.begin(), known.end(), k) == known.end())

@@ -1,10 +1,11 @@
-// exact-1d: Gaussian masses of regions in one dimension (docs/design.md §4; datasets/cdf-cases/README.md "Estimators",
-// item 1). In white coordinates every row is ±z ∈ [l, u]; the rows merge into one interval
-// [max lower, min upper] whose mass log(Φ(b) − Φ(a)) comes from log_normal_interval (full
-// relative accuracy in both tails, finite log-probability far below the smallest double).
+// exact-1d: Gaussian masses of regions in one dimension (docs/design.md §4;
+// datasets/cdf-cases/README.md "Estimators", item 1). In white coordinates every row is ±z ∈ [l,
+// u]; the rows merge into one interval [max lower, min upper] whose mass log(Φ(b) − Φ(a)) comes
+// from log_normal_interval (full relative accuracy in both tails, finite log-probability far below
+// the smallest double).
 //
-// Also here: the one-factor reference for equicorrelated boxes (datasets/cdf-cases/README.md B2, B2', B3, B10,
-// B11), an exact 1-D integral used by the tests and the benchmark sweep.
+// Also here: the one-factor reference for equicorrelated boxes (datasets/cdf-cases/README.md B2,
+// B2', B3, B10, B11), an exact 1-D integral used by the tests and the benchmark sweep.
 #pragma once
 
 #include <Eigen/Core>
@@ -33,8 +34,8 @@ std::unique_ptr<MassEstimator> make_exact_1d_estimator(const EstimatorOptions& o
 // 0 ≤ rho < 1, limits may be ±∞. One-factor representation X_i = √ρ W + √(1 − ρ) E_i (Tong
 // 1990, §8.2.5): P = ∫ φ(w) Π_i [Φ((u_i − √ρ w)/√(1−ρ)) − Φ((l_i − √ρ w)/√(1−ρ))] dw, whose
 // log-integrand is concave (Prékopa); integrated by globally adaptive Gauss–Kronrod (21
-// points, adaptive_quadrature.hpp) from either side of its maximum, in log space. Relative accuracy ≈ 1e-13. `error_estimate`, when
-// non-null, receives the quadrature's relative error estimate.
+// points, adaptive_quadrature.hpp) from either side of its maximum, in log space. Relative accuracy
+// ≈ 1e-13. `error_estimate`, when non-null, receives the quadrature's relative error estimate.
 double log_equicorrelated_box_probability(const Eigen::VectorXd& lower,
                                           const Eigen::VectorXd& upper, double rho,
                                           double* error_estimate = nullptr);

@@ -1,5 +1,5 @@
-// exact-2d: Gaussian masses of polygons in two dimensions (docs/design.md §4; datasets/cdf-cases/README.md
-// "Estimators", item 2).
+// exact-2d: Gaussian masses of polygons in two dimensions (docs/design.md §4;
+// datasets/cdf-cases/README.md "Estimators", item 2).
 //
 // In white coordinates z ~ N(0, I₂) every finite limit of a unit row is a half-plane
 // n·z ≤ c. The polygon is kept as its edges, each an interval [s₀, s₁] of the line
@@ -71,9 +71,9 @@ double owens_t(double h, double a);
 // normalized_white_region), through the given path (kAuto: as the estimator).
 MassEstimate exact_2d_white_mass(const LinearConstraints& white, Exact2dPath path);
 
-// Reference for d = 3 (datasets/cdf-cases/README.md P6, P7): in white coordinates, adaptive Gauss–Kronrod over
-// z₃ of the exact 2-D mass of each slice, split at the z₃-coordinates of the polytope's
-// vertices (where the slice changes shape), globally adaptive (adaptive_quadrature.hpp).
+// Reference for d = 3 (datasets/cdf-cases/README.md P6, P7): in white coordinates, adaptive
+// Gauss–Kronrod over z₃ of the exact 2-D mass of each slice, split at the z₃-coordinates of the
+// polytope's vertices (where the slice changes shape), globally adaptive (adaptive_quadrature.hpp).
 // Requested relative accuracy 1e-10, floored at the slices' own rounding integrated over z₃,
 // ∫ φ(t) err₂(t) dt (owens-t slices: ~1e-15 absolute each; far-tail slices by log-quadrature:
 // relative), which is also the floor of the reported error. Typically 100–500 slice masses

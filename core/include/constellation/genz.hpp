@@ -1,6 +1,6 @@
 // genz: separation of variables with randomised lattice QMC (Genz 1992; Genz & Bretz 2009,
-// "Computation of Multivariate Normal and t Probabilities", §4.1–4.2; docs/design.md §4; datasets/cdf-cases/README.md
-// "Estimators", item 4), for any d and m, m > d included.
+// "Computation of Multivariate Normal and t Probabilities", §4.1–4.2; docs/design.md §4;
+// datasets/cdf-cases/README.md "Estimators", item 4), for any d and m, m > d included.
 //
 // Genz's reduction (qscmvnv.m's chlsrt; mvtnorm MVSORT): in white coordinates l ≤ B z ≤ u,
 // z ~ N(0, I_d), rows of unit norm. For column i = 0, 1, …, a pivot row is chosen among the

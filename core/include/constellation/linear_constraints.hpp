@@ -34,8 +34,8 @@ struct LinearConstraints {
   LinearConstraints whitened(const Gaussian& g) const;
 };
 
-// The common preprocessing of every mass estimator (docs/design.md §4, datasets/cdf-cases/README.md "Common
-// preprocessing"): the region in white coordinates of g (z ∈ R^rank, z ~ N(0, I)), each row
+// The common preprocessing of every mass estimator (docs/design.md §4, datasets/cdf-cases/README.md
+// "Common preprocessing"): the region in white coordinates of g (z ∈ R^rank, z ~ N(0, I)), each row
 // scaled to unit Euclidean norm, so that a limit is the signed distance of its hyperplane from
 // the mean. Rows whose white part vanishes (A_i = 0, or A_i in the null space of a
 // semidefinite Σ) are dropped after checking that their fixed value a_i·μ lies within limits.

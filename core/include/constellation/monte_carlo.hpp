@@ -1,9 +1,9 @@
-// mc: plain Monte Carlo in white coordinates (docs/design.md §4; datasets/cdf-cases/README.md "Estimators", item 6),
-// the baseline. n = options.samples draws z ~ N(0, I_r) from the RandomStream (r = rank of
-// Σ, so a positive semidefinite Σ is accepted), p̂ = hits / n, error = one standard error
-// sqrt(p̃(1 − p̃)/n) with p̃ = p̂ clamped to [1/n, 1 − 1/n] (so that 0 or n hits still report
-// the resolution 1/n instead of a zero error). With an error target the sample is doubled until
-// the standard error meets it. Relative error grows like 1/√(n p): sanity checks only.
+// mc: plain Monte Carlo in white coordinates (docs/design.md §4; datasets/cdf-cases/README.md
+// "Estimators", item 6), the baseline. n = options.samples draws z ~ N(0, I_r) from the
+// RandomStream (r = rank of Σ, so a positive semidefinite Σ is accepted), p̂ = hits / n, error = one
+// standard error sqrt(p̃(1 − p̃)/n) with p̃ = p̂ clamped to [1/n, 1 − 1/n] (so that 0 or n hits still
+// report the resolution 1/n instead of a zero error). With an error target the sample is doubled
+// until the standard error meets it. Relative error grows like 1/√(n p): sanity checks only.
 #pragma once
 
 #include <memory>

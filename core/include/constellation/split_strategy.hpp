@@ -10,7 +10,8 @@
 // (lowest index), so that it is fixed without branching, whatever the strategy; strategies rank
 // only the neurons whose sign is undecided on the box. Strategies are deterministic functions of
 // the star (no randomness), so a tree's structure does not depend on the order of visits. They
-// change the tree's shape and hence the speed, never the law of the walk (docs/design.md §3): tested.
+// change the tree's shape and hence the speed, never the law of the walk (docs/design.md §3):
+// tested.
 //
 // Example:
 //   auto s = make_split_strategy("widest-bound");
