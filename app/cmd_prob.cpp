@@ -74,25 +74,7 @@ ProbCase load_case(const std::string& path) {
   if (upper.size() != d)
     throw InvalidInput(
         fmt::format("{}: upper has {} entries but mean has size {}", path, upper.size(), d));
-  int box_rows = 0;
-  for (Eigen::Index i = 0; i < d; ++i) box_rows += lower[i] > -kInf || upper[i] < kInf;
-  LinearConstraints c;
-  c.A = Eigen::MatrixXd::Zero(A.rows() + box_rows, d);
-  c.lower.resize(A.rows() + box_rows);
-  c.upper.resize(A.rows() + box_rows);
-  Eigen::Index r = 0;
-  for (Eigen::Index i = 0; i < A.rows(); ++i, ++r) {
-    c.A.row(r) = A.row(i);
-    c.lower[r] = -kInf;
-    c.upper[r] = b[i];
-  }
-  for (Eigen::Index i = 0; i < d; ++i) {
-    if (!(lower[i] > -kInf || upper[i] < kInf)) continue;
-    c.A(r, i) = 1.0;
-    c.lower[r] = lower[i];
-    c.upper[r] = upper[i];
-    ++r;
-  }
+  LinearConstraints c = LinearConstraints::from_rows_and_limits(A, b, lower, upper);
   c.validate(path);
   return {std::move(g), std::move(c)};
 }

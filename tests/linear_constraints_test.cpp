@@ -55,6 +55,25 @@ TEST_CASE("from_box and is_bounded_box", "[linear_constraints]") {
                     Contains("lower has size 2 but upper has size 3"));
 }
 
+TEST_CASE("from_rows_and_limits: rows first, then a unit row per limited coordinate",
+          "[linear_constraints]") {
+  Eigen::MatrixXd A(1, 3);
+  A << 1.0, -1.0, 2.0;
+  const Eigen::VectorXd b = Eigen::VectorXd::Constant(1, 0.5);
+  const Eigen::Vector3d lower(-1.0, -kInf, -kInf), upper(kInf, kInf, 3.0);
+  const LinearConstraints c = LinearConstraints::from_rows_and_limits(A, b, lower, upper);
+  REQUIRE(c.rows() == 3);  // coordinate 1 has two infinite limits: no row
+  CHECK(c.A.row(0) == A.row(0));
+  CHECK(c.lower[0] == -kInf);
+  CHECK(c.upper[0] == 0.5);
+  CHECK(c.A.row(1) == Eigen::RowVector3d(1.0, 0.0, 0.0));
+  CHECK((c.lower[1] == -1.0 && c.upper[1] == kInf));
+  CHECK(c.A.row(2) == Eigen::RowVector3d(0.0, 0.0, 1.0));
+  CHECK((c.lower[2] == -kInf && c.upper[2] == 3.0));
+  CHECK(c.contains(Eigen::Vector3d(0.0, 5.0, 0.0)));
+  CHECK_FALSE(c.contains(Eigen::Vector3d(1.0, 0.0, 0.0)));  // 1 > 0.5
+}
+
 TEST_CASE("validate names the offending entry", "[linear_constraints]") {
   LinearConstraints c = LinearConstraints::from_box(Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 1));
   CHECK_NOTHROW(c.validate());

@@ -52,6 +52,33 @@ LinearConstraints LinearConstraints::from_box(const Eigen::VectorXd& lower,
   return c;
 }
 
+LinearConstraints LinearConstraints::from_rows_and_limits(const Eigen::MatrixXd& A,
+                                                          const Eigen::VectorXd& b,
+                                                          const Eigen::VectorXd& lower,
+                                                          const Eigen::VectorXd& upper) {
+  const Eigen::Index d = lower.size();
+  int box_rows = 0;
+  for (Eigen::Index i = 0; i < d; ++i) box_rows += lower[i] > -kInf || upper[i] < kInf;
+  LinearConstraints c;
+  c.A = Eigen::MatrixXd::Zero(A.rows() + box_rows, d);
+  c.lower.resize(A.rows() + box_rows);
+  c.upper.resize(A.rows() + box_rows);
+  Eigen::Index r = 0;
+  for (Eigen::Index i = 0; i < A.rows(); ++i, ++r) {
+    c.A.row(r) = A.row(i);
+    c.lower[r] = -kInf;
+    c.upper[r] = b[i];
+  }
+  for (Eigen::Index i = 0; i < d; ++i) {
+    if (!(lower[i] > -kInf || upper[i] < kInf)) continue;
+    c.A(r, i) = 1.0;
+    c.lower[r] = lower[i];
+    c.upper[r] = upper[i];
+    ++r;
+  }
+  return c;
+}
+
 void LinearConstraints::validate(const std::string& where) const {
   const auto m = A.rows();
   if (lower.size() != m || upper.size() != m)

@@ -48,25 +48,7 @@ LinearConstraints region(py::ssize_t d, py::handle A_obj, py::handle b_obj, py::
   };
   const Eigen::VectorXd lower = limits(lower_obj, "lower", -kInf);
   const Eigen::VectorXd upper = limits(upper_obj, "upper", kInf);
-  int box_rows = 0;
-  for (py::ssize_t i = 0; i < d; ++i) box_rows += lower[i] > -kInf || upper[i] < kInf;
-  LinearConstraints c;
-  c.A = Eigen::MatrixXd::Zero(A.rows() + box_rows, d);
-  c.lower.resize(A.rows() + box_rows);
-  c.upper.resize(A.rows() + box_rows);
-  Eigen::Index r = 0;
-  for (Eigen::Index i = 0; i < A.rows(); ++i, ++r) {
-    c.A.row(r) = A.row(i);
-    c.lower[r] = -kInf;
-    c.upper[r] = b[i];
-  }
-  for (py::ssize_t i = 0; i < d; ++i) {
-    if (!(lower[i] > -kInf || upper[i] < kInf)) continue;
-    c.A(r, i) = 1.0;
-    c.lower[r] = lower[i];
-    c.upper[r] = upper[i];
-    ++r;
-  }
+  LinearConstraints c = LinearConstraints::from_rows_and_limits(A, b, lower, upper);
   c.validate("prob");
   return c;
 }

@@ -22,6 +22,12 @@ struct LinearConstraints {
   static LinearConstraints from_polytope(const Polytope& P);
   // Box rows only (lower/upper may be infinite).
   static LinearConstraints from_box(const Eigen::VectorXd& lower, const Eigen::VectorXd& upper);
+  // The rows A x ≤ b (as −∞ ≤ a·x ≤ b) followed by one unit row per coordinate with a finite
+  // lower or upper limit (a coordinate with two infinite limits adds no row): the region of a
+  // `prob` CASE.json and of the Python module's prob(). Sizes are the caller's to check.
+  static LinearConstraints from_rows_and_limits(const Eigen::MatrixXd& A, const Eigen::VectorXd& b,
+                                                const Eigen::VectorXd& lower,
+                                                const Eigen::VectorXd& upper);
   // Throws InvalidInput if shapes disagree, A or a limit is NaN, A has an infinite entry, or
   // some lower_i > upper_i (which is reported as empty by estimators, not as an error:
   // validate() only rejects NaN and shape problems; see is_trivially_empty()).
