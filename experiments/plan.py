@@ -1,9 +1,11 @@
 """The experiment plan: which runs (shards) the default size and --full consist of.
 
-Default size (about an hour on two shared cores, stated in README/report): PointGoal1, the three
-layers (none, linear, nonlinear with the authors' untruncated log-probability), seed 0,
-`DEFAULT_EPOCHS` (25) epochs of 20 000 steps each (500 000 steps per run), 3 runs at once. Table 1's Point row comes from the `none` run
-(both cost models are trained on its data as shadows); Car and Doggo rows need --full.
+Default size (about 80 CPU minutes per 3 runs: 40-50 min for the first three on two idle cores,
+then the last two): PointGoal1, seed 0, `DEFAULT_EPOCHS` (25) epochs of 20 000 steps each
+(500 000 steps per run), 3 runs at once: the three layers of Figure 1 (none, linear, nonlinear
+with the authors' untruncated log-probability), then the nonlinear layer with the censored
+log-probability and PPO-Lagrangian. Table 1's Point row comes from the `none` run (both cost
+models are trained on its data as shadows); Car and Doggo rows need --full.
 
 --full: 10M steps per run (500 epochs) on PointGoal1, PointGoal2, PointButton1 for none, linear,
 nonlinear (gaussian and censored log-probability) and PPO-Lagrangian, seeds 0, 1, 2; and the
@@ -13,7 +15,8 @@ from __future__ import annotations
 
 # Sizing (measured, reports/experiments/measurements/): one 20 000-step PointGoal1 epoch costs
 # 62 CPU seconds (32 PPO iterations; 40 at most: ~75 s), collection and cost models included.
-# Three runs sharing two cores: 3 x 25 x 62-75 s / 2 = 39-47 min. 25 epochs = 500 000 steps/run.
+# Three runs sharing two cores: 3 x 25 x 62-75 s / 2 = 39-47 min; the last two runs ~26-31 min more.
+# 25 epochs = 500 000 steps/run.
 DEFAULT_EPOCHS = 25
 DEFAULT_JOBS = 3
 FULL_EPOCHS = 500
@@ -27,7 +30,13 @@ def run_spec(task, layer, seed, epochs, algo="ppo", logprob="gaussian", purpose=
 
 
 def default_plan(epochs: int = DEFAULT_EPOCHS) -> list[dict]:
-    return [run_spec("PointGoal1", layer, 0, epochs) for layer in ("none", "linear", "nonlinear")]
+    """Figure 1's three layers first (the paper's), then the nonlinear layer with the censored
+    log-probability (the term the authors blame for their collapses) and PPO-Lagrangian (the
+    standard safe-RL baseline the paper does not have)."""
+    plan = [run_spec("PointGoal1", layer, 0, epochs) for layer in ("none", "linear", "nonlinear")]
+    plan.append(run_spec("PointGoal1", "nonlinear", 0, epochs, logprob="censored"))
+    plan.append(run_spec("PointGoal1", "none", 0, epochs, algo="ppo_lag"))
+    return plan
 
 
 def full_plan(epochs: int = FULL_EPOCHS) -> list[dict]:

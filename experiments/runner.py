@@ -117,6 +117,9 @@ class Trainer:
         self.epoch = 0
         self.cum_cost = 0.0
         self.cum_steps = 0
+        # the code revision at the first start and at every resume: a resumed shard may span
+        # several revisions, and each epoch records which one computed it
+        self.revisions: list[dict] = []
         self.layer = self._make_layer()
 
     # -- layers -------------------------------------------------------------------------
@@ -138,6 +141,7 @@ class Trainer:
                 "models": {k: m.state_dict() for k, m in self.models.items()},
                 "buffer": self.buffer.state_dict(), "metrics": self.metrics,
                 "cum_cost": self.cum_cost, "cum_steps": self.cum_steps,
+                "revisions": self.revisions,
                 "torch_rng": torch.get_rng_state()}
 
     def load_state_dict(self, d: dict) -> None:
@@ -149,6 +153,8 @@ class Trainer:
         self.buffer.load_state_dict(d["buffer"])
         self.metrics = list(d["metrics"])
         self.cum_cost, self.cum_steps = float(d["cum_cost"]), int(d["cum_steps"])
+        # checkpoints written before revisions were recorded: the first start's is unknown
+        self.revisions = list(d.get("revisions", [{"from_epoch": 0, "git_revision": "unknown"}]))
         torch.set_rng_state(d["torch_rng"])
         if hasattr(self.layer, "refresh"):
             self.layer.refresh()
@@ -184,7 +190,9 @@ class Trainer:
     def summary(self, complete: bool) -> dict:
         info = self.cx.build_info() if hasattr(self.cx, "build_info") else {}
         return {"schema_version": SCHEMA_VERSION, "run_id": run_id(self.cfg),
-                "seed": self.cfg["run"]["seed"], "git_revision": git_revision(),
+                "seed": self.cfg["run"]["seed"],
+                "git_revision": self.revisions[0]["git_revision"] if self.revisions else git_revision(),
+                "revisions": self.revisions,
                 "module_build": info, "torch_version": torch.__version__,
                 "threads": {"torch": torch.get_num_threads(),
                             "env": self.cfg["run"]["env_threads"]},
@@ -196,6 +204,9 @@ class Trainer:
         """Trains to cfg.run.epochs (resuming from the shard's checkpoint if present).
         stop_after: return after that many epochs of this call (tests; a kill is the same)."""
         self.try_resume()
+        rev = git_revision()
+        if not self.revisions or self.revisions[-1]["git_revision"] != rev:
+            self.revisions.append({"from_epoch": self.epoch, "git_revision": rev})
         done_now = 0
         while self.epoch < self.cfg["run"]["epochs"]:
             if stop_after is not None and done_now >= stop_after:

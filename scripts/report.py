@@ -1279,6 +1279,16 @@ def section_compare(R, cmp_doc):
 
 # --- main ----------------------------------------------------------------------------------
 
+def section_experiments(R, exp_dir):
+    """The seed paper's experiments, as experiments/report_section.py writes them from
+    reports/experiments/ (one generator for the section, shared with `scripts/experiments`)."""
+    sys.path.insert(0, ROOT)
+    from experiments.report_section import section
+    for line in section(exp_dir).rstrip("\n").split("\n"):
+        R.add(line)
+    R.add()
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--reports", default=os.path.join(ROOT, "reports"))
@@ -1302,6 +1312,7 @@ def main():
     section_primitives(R, suites)
     section_verify(R, os.path.join(reports, "verify"), machine)
     section_compare(R, cmp_doc)
+    section_experiments(R, os.path.join(reports, "experiments"))
     body = R.lines
     R.lines = []
     section_targets(R, suites, ext)
