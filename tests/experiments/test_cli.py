@@ -1,4 +1,5 @@
 """The experiments command line: exit codes and messages for bad input."""
+import json
 import os
 import subprocess
 import sys
@@ -27,7 +28,13 @@ def test_bad_command_line_exits_2():
 def test_plan_lists_the_default_size():
     r = cli("plan")
     assert r.returncode == 0
-    assert r.stdout.count('"PointGoal1"') == 3
+    plan = json.loads(r.stdout)
+    variants = {(p["task"], p["layer"], p["algo"], p["logprob"], p["epochs"]) for p in plan}
+    assert variants == {("PointGoal1", "none", "ppo", "gaussian", 25),
+                        ("PointGoal1", "linear", "ppo", "gaussian", 25),
+                        ("PointGoal1", "nonlinear", "ppo", "gaussian", 25),
+                        ("PointGoal1", "nonlinear", "ppo", "censored", 25),
+                        ("PointGoal1", "none", "ppo_lag", "gaussian", 25)}
 
 
 def test_unknown_task_exits_3_listing_names(cx, tmp_path):
