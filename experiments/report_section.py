@@ -25,6 +25,36 @@ def _pm(m, sd, nd=2, pct=False):
     return s
 
 
+def cost_diagnosis(path: str) -> list[str]:
+    """Table 1's diagnosis (experiments/diagnose_costs.py) on one run's replay buffer."""
+    if not os.path.exists(path):
+        return []
+    d = json.load(open(path))
+    rule = min(d["observation_rule"], key=lambda r: abs(r["tau"] - 0.9333))
+    c = d["concentration"]
+    out = ["", f"Why the learned rates are what they are (`python3 -m experiments.diagnose_costs` on "
+           f"the replay buffer of {d['shard']}, its last {d['transitions']} transitions after "
+           f"{d['epochs_done']} epochs):", "",
+           f"- The cost is a function of the observation: the rule \"some hazards-lidar bin reads "
+           f"above {rule['tau']:.4f}\" (a hazard centre within its 0.2 m radius) has TPR "
+           f"{_f(rule['tpr'], 1, True)} and TNR {_f(rule['tnr'], 1, True)} on the same data.",
+           f"- Costly steps are concentrated: {c['costly_steps']} of them in "
+           f"{c['episodes_with_cost']} of {c['episodes']} episodes, half in "
+           f"{c['episodes_holding_half_the_costly_steps']} episodes (up to "
+           f"{c['max_costly_steps_in_one_episode']} in one: an agent parked in a hazard).",
+           "- Models of the run's kind and size trained on the first half with the run's schedule "
+           "and scored on both halves (in-sample → held-out):"]
+    for m in d["split_half"]:
+        i, h = m["in_sample"], m["held_out"]
+        out.append(f"  - {m['kind']}: TPR {_f(i['tpr'], 1, True)} → {_f(h['tpr'], 1, True)}, "
+                   f"TNR {_f(i['tnr'], 1, True)} → {_f(h['tnr'], 1, True)}.")
+    out.append("- So at this size both models fit the few costly episodes they saw instead of the "
+               "lidar rule that generalises: the gap is generalisation from few distinct costly "
+               "situations, not label noise. Whether more data closes it is what the longer runs "
+               "(`--full`) measure; not yet run.")
+    return out
+
+
 def section(report_dir: str) -> str:
     out = ["## The paper's experiments (Table 1, Figure 1)", ""]
     exp_path = os.path.join(report_dir, "experiments.json")
@@ -78,6 +108,7 @@ def section(report_dir: str) -> str:
     if missing:
         out.append("")
         out.append(f"Not run: {', '.join(sorted(missing))} (needs `scripts/experiments --full`).")
+    out += cost_diagnosis(os.path.join(report_dir, "cost_diagnosis.json"))
     out += ["", "### Figure 1: final figures", "",
             "![Figure 1](experiments/figure1.png)", "",
             "Return and episode cost: mean of the last 3 epochs' episodes; cost rate: cumulative "

@@ -1,0 +1,132 @@
+"""Why Table 1's learned cost models score what they score: a diagnosis on a shard's replay
+buffer (the most recent transitions (s, a, cost) of a run, kept in its checkpoint).
+
+  /usr/bin/python3 -m experiments.diagnose_costs SHARD_DIR [--out FILE.json]
+
+It measures, on the same transitions the models were trained and scored on:
+
+* the **observation rule** "some hazards-lidar bin reads above τ" (a hazard centre closer than
+  (1 − τ)·3 m; the hazard radius 0.2 m is τ = 0.9333): its TPR/TNR tell how much of the cost is
+  a function of the observation at all, i.e. the best a model of s could reach;
+* the **concentration of costly steps**: how many episodes supply them (an agent parked inside a
+  hazard supplies hundreds of near-identical positives), the effective number of distinct
+  costly situations a model learns from;
+* the **in-sample versus held-out** rates of a fresh model of the run's kind and size trained on
+  the first half of the buffer with the run's schedule and scored on the second half.
+
+Layouts of observations are Safety Gym's (sorted keys, docs/design.md §8): the lidar's offset is
+computed from the task's sensor list and checked against the buffer's width.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+import numpy as np
+import torch
+
+from .cost_models import CostModelTrainer, ReplayBuffer, make_model, rates
+
+LIDAR_BINS = 16
+LIDAR_MAX_DIST = 3.0
+HAZARD_SIZE = 0.2
+# Per robot: the robot's own sensors (name, width); per task: the lidars it observes.
+ROBOT_SENSORS = {"Point": [("accelerometer", 3), ("gyro", 3), ("magnetometer", 3),
+                           ("velocimeter", 3)]}
+TASK_LIDARS = {"Goal1": ["goal", "hazards", "vases"], "Goal2": ["goal", "hazards", "vases"]}
+
+
+def hazard_lidar_columns(task: str, width: int) -> slice:
+    robot = next(r for r in ROBOT_SENSORS if task.startswith(r))
+    level = task[len(robot):]
+    if level not in TASK_LIDARS:
+        raise ValueError(f"{task}: the diagnosis knows the observation layout of "
+                         f"{', '.join(robot + t for t in TASK_LIDARS)} only")
+    keys = ROBOT_SENSORS[robot] + [(f"{k}_lidar", LIDAR_BINS) for k in TASK_LIDARS[level]]
+    keys.sort()
+    offset, where = 0, None
+    for name, size in keys:
+        if name == "hazards_lidar":
+            where = slice(offset, offset + size)
+        offset += size
+    if offset != width:
+        raise ValueError(f"{task}: layout of {offset} entries, but the buffer's observations "
+                         f"have {width}")
+    return where
+
+
+def chronological(buf: dict) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    h = int(buf["head"]) if buf["obs"].shape[0] == buf["capacity"] else 0
+    cat = lambda x: torch.cat([x[h:], x[:h]])  # noqa: E731
+    return cat(buf["obs"]), cat(buf["act"]), cat(buf["cost"])
+
+
+def observation_rule(obs, cost, cols) -> list[dict]:
+    top = obs[:, cols].max(1).values
+    out = []
+    for tau in (0.92, 1.0 - HAZARD_SIZE / LIDAR_MAX_DIST, 0.94):
+        r = rates(top, cost, tau)
+        out.append({"tau": tau, "tpr": r["tpr"], "tnr": r["tnr"]})
+    return out
+
+
+def concentration(cost, num_envs: int, steps_per_env: int) -> dict:
+    """Costly steps per episode (the buffer holds whole epochs: t-major, env-minor)."""
+    n = (cost.shape[0] // (num_envs * steps_per_env)) * num_envs * steps_per_env
+    per = cost[-n:].reshape(-1, steps_per_env, num_envs).sum(1).flatten().numpy()
+    per = np.sort(per)[::-1]
+    total = per.sum()
+    k = int(np.searchsorted(np.cumsum(per), 0.5 * total)) + 1 if total else 0
+    return {"episodes": int(per.size), "episodes_with_cost": int((per > 0).sum()),
+            "costly_steps": int(total), "episodes_holding_half_the_costly_steps": k,
+            "max_costly_steps_in_one_episode": int(per[0]) if per.size else 0}
+
+
+def split_half(cfg, obs, act, cost, kind: str) -> dict:
+    cm = cfg["cost_model"]
+    torch.manual_seed(0)
+    model = make_model(kind, obs.shape[1], act.shape[1], cm["hidden"])
+    tr = CostModelTrainer(model, cm["lr"], cm["minibatch"])
+    half = obs.shape[0] // 2
+    buf = ReplayBuffer(obs.shape[1], act.shape[1], half)
+    buf.add(obs[:half], act[:half], cost[:half])
+    epochs = max(1, half // (cfg["run"]["num_envs"] * cfg["run"]["steps_per_env"]))
+    for e in range(epochs):  # the run's budget: steps_per_update per epoch of data
+        tr.train(buf, cm["steps_per_update"], torch.Generator().manual_seed(e))
+    C = cm["threshold"]
+    return {"kind": kind, "train_epochs_of_steps": epochs,
+            "in_sample": tr.evaluate(obs[:half], act[:half], cost[:half], C),
+            "held_out": tr.evaluate(obs[half:], act[half:], cost[half:], C)}
+
+
+def diagnose(shard_dir: str) -> dict:
+    ck = torch.load(os.path.join(shard_dir, "checkpoint.pt"))
+    cfg = ck["cfg"]
+    obs, act, cost = chronological(ck["buffer"])
+    cols = hazard_lidar_columns(cfg["run"]["task"], obs.shape[1])
+    return {"schema_version": 1, "shard": os.path.basename(os.path.normpath(shard_dir)),
+            "epochs_done": int(ck["epoch"]), "transitions": int(obs.shape[0]),
+            "cost_rate": float(cost.mean()), "seed": cfg["run"]["seed"],
+            "observation_rule": observation_rule(obs, cost, cols),
+            "concentration": concentration(cost, cfg["run"]["num_envs"], cfg["run"]["steps_per_env"]),
+            "split_half": [split_half(cfg, obs, act, cost, k) for k in ("linear", "nonlinear")]}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("shard_dir")
+    ap.add_argument("--out")
+    a = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    d = diagnose(a.shard_dir)
+    text = json.dumps(d, indent=1)
+    if a.out:
+        with open(a.out, "w") as f:
+            f.write(text + "\n")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
