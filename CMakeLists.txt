@@ -10,6 +10,8 @@ option(CONSTELLATION_BUILD_TESTS "Build the Catch2 tests" ${PROJECT_IS_TOP_LEVEL
 option(CONSTELLATION_BUILD_BENCH "Build the Google Benchmark suites" ${PROJECT_IS_TOP_LEVEL})
 option(CONSTELLATION_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
 option(CONSTELLATION_BUILD_PYTHON "Build the Python module (pybind11)" ON)
+option(CONSTELLATION_SANITIZE_THREAD "Build with ThreadSanitizer (clang + libomp: the tsan preset)" OFF)
+option(CONSTELLATION_BUILD_FUZZ "Build the libFuzzer targets in fuzz/ (clang: the fuzz preset)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(FeatureSummary)
@@ -29,13 +31,29 @@ if(CONSTELLATION_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# ThreadSanitizer sees through OpenMP only with LLVM's libomp and its Archer tool (libarcher,
+# loaded by OMP_TOOL_LIBRARIES): GCC's libgomp synchronises with futexes TSan cannot see.
+if(CONSTELLATION_SANITIZE_THREAD)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+# Every library is instrumented for coverage-guided fuzzing and checked by ASan and UBSan; the
+# fuzz targets themselves link libFuzzer's main (fuzz/CMakeLists.txt).
+if(CONSTELLATION_BUILD_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # The Python module is a shared object that links the static libraries: compile them as PIC.
 if(CONSTELLATION_BUILD_PYTHON)
   set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 endif()
 
-set(CONSTELLATION_WARNINGS -Wall -Wextra -Wpedantic -Wno-maybe-uninitialized)
+set(CONSTELLATION_WARNINGS -Wall -Wextra -Wpedantic)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")  # clang (fuzz, tsan presets) has no such warning
+  list(APPEND CONSTELLATION_WARNINGS -Wno-maybe-uninitialized)
+endif()
 
 add_subdirectory(core)
 add_subdirectory(envs)
@@ -59,6 +77,10 @@ if(CONSTELLATION_BUILD_PYTHON)
 endif()
 if(CONSTELLATION_BUILD_TESTS AND TARGET constellation_python)  # experiments' pytest suites
   add_subdirectory(tests/experiments)
+endif()
+
+if(CONSTELLATION_BUILD_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 feature_summary(WHAT ALL)

@@ -15,13 +15,11 @@
 #include "command.hpp"
 #include "constellation/error.hpp"
 #include "constellation/gaussian.hpp"
-#include "constellation/linear_constraints.hpp"
+#include "constellation/mass_case.hpp"
 #include "constellation/mass_estimator.hpp"
 
 namespace constellation::app {
 namespace {
-
-constexpr double kInf = std::numeric_limits<double>::infinity();
 
 struct ProbCliOptions {
   std::string case_file;
@@ -30,54 +28,6 @@ struct ProbCliOptions {
   bool list = false;
   EstimatorOptions estimator_options;
 };
-
-struct ProbCase {
-  Gaussian gaussian;
-  LinearConstraints region;
-};
-
-ProbCase load_case(const std::string& path) {
-  const json j = read_json_file(path);
-  if (!j.is_object()) throw InvalidInput(fmt::format("{}: expected a JSON object", path));
-  const Eigen::VectorXd mean = vector_from_json(require_field(j, "mean", path), path + ": mean");
-  const Eigen::MatrixXd cov =
-      matrix_from_json(require_field(j, "covariance", path), path + ": covariance");
-  const auto d = mean.size();
-  // Shapes and symmetry/definiteness are checked by Gaussian ("mean has size 2 but covariance
-  // is 3x3", "covariance is not symmetric at (0, 1)", "not positive semidefinite").
-  Gaussian g(mean, cov, /*allow_semidefinite=*/true, path);
-
-  const bool has_A = j.contains("A"), has_b = j.contains("b");
-  if (has_A != has_b)
-    throw InvalidInput(
-        fmt::format("{}: '{}' is given without '{}'", path, has_A ? "A" : "b", has_A ? "b" : "A"));
-  Eigen::MatrixXd A(0, d);
-  Eigen::VectorXd b(0);
-  if (has_A) {
-    A = matrix_from_json(j["A"], path + ": A");
-    b = vector_from_json(j["b"], path + ": b");
-    if (A.rows() > 0 && A.cols() != d)
-      throw InvalidInput(
-          fmt::format("{}: A has {} columns but mean has size {}", path, A.cols(), d));
-    if (b.size() != A.rows())
-      throw InvalidInput(
-          fmt::format("{}: b has {} entries but A has {} rows", path, b.size(), A.rows()));
-    if (A.rows() == 0) A.resize(0, d);
-  }
-  Eigen::VectorXd lower = Eigen::VectorXd::Constant(d, -kInf);
-  Eigen::VectorXd upper = Eigen::VectorXd::Constant(d, kInf);
-  if (j.contains("lower")) lower = vector_from_json_with_nulls(j["lower"], path + ": lower", -kInf);
-  if (j.contains("upper")) upper = vector_from_json_with_nulls(j["upper"], path + ": upper", kInf);
-  if (lower.size() != d)
-    throw InvalidInput(
-        fmt::format("{}: lower has {} entries but mean has size {}", path, lower.size(), d));
-  if (upper.size() != d)
-    throw InvalidInput(
-        fmt::format("{}: upper has {} entries but mean has size {}", path, upper.size(), d));
-  LinearConstraints c = LinearConstraints::from_rows_and_limits(A, b, lower, upper);
-  c.validate(path);
-  return {std::move(g), std::move(c)};
-}
 
 int run(const ProbCliOptions& o) {
   if (o.list) {
@@ -92,7 +42,7 @@ int run(const ProbCliOptions& o) {
   if (o.case_file.empty()) throw InvalidInput("prob: a CASE.json argument is required (or --list)");
   if (const std::string why = o.estimator_options.validate(); !why.empty())
     throw InvalidInput("options: " + why);
-  const ProbCase pc = load_case(o.case_file);
+  const MassCase pc = load_mass_case(o.case_file);
   const int d = pc.gaussian.dim();
   const std::string name = !o.estimator.empty()          ? o.estimator
                            : pc.gaussian.is_degenerate() ? std::string("mc")

@@ -38,3 +38,16 @@ file(GLOB CONSTELLATION_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/
 foreach(cli_test IN LISTS CONSTELLATION_CLI_TESTS)
   include(${cli_test})
 endforeach()
+
+# Short fuzz runs over the seed corpora (fuzz/README.md), in the slow tier, when a fuzz build
+# (the `fuzz` preset, clang) exists beside this one: 30 s per target, a finding fails the test.
+set(CONSTELLATION_FUZZ_BUILD_DIR ${PROJECT_SOURCE_DIR}/build/fuzz CACHE PATH
+    "fuzz build whose targets the slow tier runs briefly")
+if(EXISTS ${CONSTELLATION_FUZZ_BUILD_DIR}/CMakeCache.txt)
+  include(${PROJECT_SOURCE_DIR}/fuzz/targets.cmake)
+  foreach(fuzz_target IN LISTS CONSTELLATION_FUZZ_TARGETS)
+    add_test(NAME slow:fuzz:${fuzz_target}
+             COMMAND ${PROJECT_SOURCE_DIR}/fuzz/run ${fuzz_target} 30 ${CONSTELLATION_FUZZ_BUILD_DIR})
+    set_tests_properties(slow:fuzz:${fuzz_target} PROPERTIES LABELS slow TIMEOUT 300)
+  endforeach()
+endif()
