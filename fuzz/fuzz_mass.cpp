@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "constellation/error.hpp"
+#include "constellation/json_util.hpp"
 #include "constellation/mass_estimator.hpp"
 #include "fuzz_support.hpp"
 
@@ -44,6 +45,23 @@ double mass_1d(const LinearConstraints& r, double mu, double sigma) {
   return 0.5 * (std::erfc(-zh / std::sqrt(2.0)) - std::erfc(-zl / std::sqrt(2.0)));
 }
 
+// With FUZZ_PRINT set, the decoded case as a CASE.json (two-sided rows as two rows A x ≤ b), to
+// replay a finding through `constellation prob CASE.json --estimator NAME`.
+void print_case(const LinearConstraints& r, const Eigen::VectorXd& mean, const Eigen::MatrixXd& cov,
+                const std::string& name) {
+  if (!std::getenv("FUZZ_PRINT")) return;
+  json A = json::array(), b = json::array();
+  for (int i = 0; i < r.rows(); ++i) {
+    if (r.upper[i] < kInf)
+      A.push_back(json_vector(r.A.row(i).transpose())), b.push_back(r.upper[i]);
+    if (r.lower[i] > -kInf)
+      A.push_back(json_vector(-r.A.row(i).transpose())), b.push_back(-r.lower[i]);
+  }
+  json j = {{"estimator", name}, {"mean", json_vector(mean)}, {"covariance", json_matrix(cov)}};
+  if (!A.empty()) j["A"] = A, j["b"] = b;
+  std::fprintf(stderr, "%s\n", j.dump().c_str());
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -72,6 +90,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     cov.diagonal().array() += std::ldexp(1.0, in.ConsumeIntegralInRange<int>(-30, 4));
   }
 
+  print_case(region, mean, cov, name);
   std::optional<Gaussian> g;
   try {
     g.emplace(mean, cov, /*allow_semidefinite=*/true, "fuzzed covariance");

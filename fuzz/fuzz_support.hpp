@@ -25,9 +25,9 @@ namespace constellation::fuzz {
   std::fprintf(stderr, "fuzz property violated: %s %s\n", what, detail.c_str());
   std::abort();
 }
-#define FUZZ_CHECK(cond, ...)                                       \
-  do {                                                              \
-    if (!(cond)) ::constellation::fuzz::fail(#cond, ##__VA_ARGS__); \
+#define FUZZ_CHECK(cond, ...)                                                   \
+  do {                                                                          \
+    if (!(cond)) ::constellation::fuzz::fail(#cond __VA_OPT__(, ) __VA_ARGS__); \
   } while (0)
 
 // The input written to one file per process (the loaders take paths, as the CLI does).

@@ -351,6 +351,54 @@ TEST_CASE("far tails below the smallest double stay finite and accurate in log s
   CHECK(e.log_upper_bound >= log_exact);
 }
 
+// Found by fuzz/fuzz_mass (corpus file fuzz/corpus/fuzz_mass/finding-tilting-collapsed-interval):
+// σ = 3.05e-5 per axis and a region some 33 000 σ out. A Newton iterate of the saddle point
+// tilted one coordinate so far (|μ_k| ≫ b − a) that the shifted interval [a − μ_k, b − μ_k]
+// rounded to a point; the debug build failed an assertion there and the release build went on
+// with a meaningless ψ, ending with a "certified" upper bound exp(ψ*) 3 nats below the mass.
+// Truth: x1 ≥ t0 is the first row, x2 − a0 x0 ≥ 1 + a1 x1 the second (the third is 3e6 σ away),
+// so P = ∫_{t ≥ t0} φ_σ(t) Φ̄((1 + a1 t) / (σ √(1 + a0²))) dt, by Gauss–Kronrod in log space
+// with the asymptotic series of log Φ̄ (z ≈ 32 767; terms to z⁻⁶, exact to rounding).
+TEST_CASE("fuzz finding: far tail with a tiny covariance, the tilt collapses an interval",
+          "[tilting]") {
+  const double var = 9.313225746154785e-10, sigma = std::sqrt(var);
+  const double a0 = 0.007872581481933594, a1 = -0.001231551170349121;
+  MatrixXd A(3, 3);
+  A << -0.0, -0.04088592529296875, -0.0,  //
+      a0, a1, -1.0,                       //
+      -a0, -a1, 1.0;
+  const VectorXd b = (VectorXd(3) << -0.0024971961975097656, -1.0, 92.0546875).finished();
+  const Gaussian g(VectorXd::Zero(3), var * MatrixXd::Identity(3, 3));
+  const LinearConstraints region = upper_rows(A, b);
+
+  const double t0 = 0.0024971961975097656 / 0.04088592529296875;
+  auto log_upper_tail = [](double z) {  // log Φ̄(z), z ≫ 1
+    const double r = 1.0 / (z * z);
+    return -0.5 * z * z - std::log(z * std::sqrt(2.0 * M_PI)) +
+           std::log1p(-r + 3.0 * r * r - 15.0 * r * r * r);
+  };
+  auto log_integrand = [&](double u) {  // t = t0 + σ u: φ(t0/σ + u) Φ̄(z(t)) per du
+    const double t = t0 + sigma * u;
+    const double z = (1.0 + a1 * t) / (sigma * std::sqrt(1.0 + a0 * a0));
+    return -0.5 * (t0 / sigma + u) * (t0 / sigma + u) - 0.5 * std::log(2.0 * M_PI) +
+           log_upper_tail(z);
+  };
+  const double L0 = log_integrand(0.0);
+  const double integral = boost::math::quadrature::gauss_kronrod<double, 61>::integrate(
+      [&](double u) { return std::exp(log_integrand(u) - L0); }, 0.0, 0.05, 15, 1e-13);
+  const double log_exact = L0 + std::log(integral);
+  REQUIRE(log_exact < -5e8);
+
+  const auto s = prepare_tilting(g, region);
+  REQUIRE(s);
+  RandomStream rng(3, 3);
+  const MassEstimate e = tilting_estimate(*s, 2000, rng);
+  CHECK(std::isfinite(e.log_probability));
+  CHECK(std::abs(e.log_probability - log_exact) <= 1e-2);  // 2e-11 relative
+  CHECK(e.log_upper_bound >= log_exact - 1e-2);
+  CHECK(e.log_upper_bound <= log_exact + 1.0);
+}
+
 TEST_CASE("m > d polytopes: orderings P8, P9 and triangles, simplex, cut cube", "[tilting]") {
   struct Case {
     const char* name;

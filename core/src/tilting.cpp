@@ -831,6 +831,12 @@ bool tilting_psi_system(const TiltingSetup& s, const Eigen::VectorXd& y, const E
       return false;
     }
     const double mk = k < p ? mu[k] : 0.0;
+    // A tilt far beyond the limits (|μ_k| ≫ b − a, e.g. a diverging Newton iterate) rounds the
+    // shifted interval to a point: no mass is representable there, as for a < b failing.
+    if (!(a - mk < b - mk)) {
+      if (psi) *psi = -kInf;
+      return false;
+    }
     const TruncatedMoments t = truncated_moments(a - mk, b - mk);
     total += t.log_mass;
     if (k < p) total += 0.5 * mk * mk - y[k] * mk;
