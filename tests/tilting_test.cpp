@@ -354,12 +354,11 @@ TEST_CASE("far tails below the smallest double stay finite and accurate in log s
 // Found by fuzz/fuzz_mass (corpus file fuzz/corpus/fuzz_mass/finding-tilting-collapsed-interval):
 // σ = 3.05e-5 per axis and a region some 33 000 σ out. A Newton iterate of the saddle point
 // tilted one coordinate so far (|μ_k| ≫ b − a) that the shifted interval [a − μ_k, b − μ_k]
-// rounded to a point; the debug build failed an assertion there and the release build went on
-// with a meaningless ψ, ending with a "certified" upper bound exp(ψ*) 3 nats below the mass.
+// rounded to a point: builds with assertions (debug, asan, fuzz) aborted in truncated_moments.
 // Truth: x1 ≥ t0 is the first row, x2 − a0 x0 ≥ 1 + a1 x1 the second (the third is 3e6 σ away),
 // so P = ∫_{t ≥ t0} φ_σ(t) Φ̄((1 + a1 t) / (σ √(1 + a0²))) dt, by Gauss–Kronrod in log space
 // with the asymptotic series of log Φ̄ (z ≈ 32 767; terms to z⁻⁶, exact to rounding).
-TEST_CASE("fuzz finding: far tail with a tiny covariance, the tilt collapses an interval",
+TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapses an interval",
           "[tilting]") {
   const double var = 9.313225746154785e-10, sigma = std::sqrt(var);
   const double a0 = 0.007872581481933594, a1 = -0.001231551170349121;
