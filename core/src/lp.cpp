@@ -464,6 +464,113 @@ Box bounding_box(const LinearOracle& oracle, const Polytope& P) {
   return out;
 }
 
+// ---------------------------------------------------------------------------------------------
+// LpStack: one persistent GLPK problem, rows as a stack.
+
+struct LpStack::Impl {
+  glp_prob* lp = nullptr;
+};
+
+LpStack::LpStack(const Box& box) : impl_(new Impl), d_(box.dim()) {
+  GlpkSession session;
+  impl_->lp = glp_create_prob();
+  glp_set_obj_dir(impl_->lp, GLP_MIN);
+  glp_add_cols(impl_->lp, d_);
+  set_box(box);
+}
+
+LpStack::~LpStack() {
+  GlpkSession session;
+  glp_delete_prob(impl_->lp);
+  delete impl_;
+}
+
+void LpStack::push_row(const Eigen::Ref<const Eigen::VectorXd>& a, double beta) {
+  if (a.size() != d_) {
+    throw InvalidInput(fmt::format("LpStack: row has {} entries, the problem {}", a.size(), d_));
+  }
+  if (!a.allFinite() || !std::isfinite(beta)) throw InvalidInput("LpStack: row is not finite");
+  const double norm = a.norm();
+  const double inv = norm > 0.0 ? 1.0 / norm : 1.0;  // unit rows: tolerances become distances
+  GlpkSession session;
+  glp_prob* lp = impl_->lp;
+  const int row = glp_add_rows(lp, 1);
+  thread_local std::vector<int> index;
+  thread_local std::vector<double> value;
+  index.assign(1, 0);
+  value.assign(1, 0.0);
+  for (int j = 0; j < d_; ++j) {
+    if (a[j] != 0.0) {
+      index.push_back(j + 1);
+      value.push_back(a[j] * inv);
+    }
+  }
+  glp_set_mat_row(lp, row, static_cast<int>(index.size()) - 1, index.data(), value.data());
+  glp_set_row_bnds(lp, row, GLP_UP, 0.0, beta * inv);
+  ++rows_;
+  rows_changed_ = true;
+}
+
+void LpStack::pop_to(int n) {
+  assert(n >= 0 && n <= rows_);
+  if (n == rows_) return;
+  GlpkSession session;
+  glp_prob* lp = impl_->lp;
+  thread_local std::vector<int> list;
+  list.assign(1, 0);
+  for (int i = n + 1; i <= rows_; ++i) list.push_back(i);
+  glp_del_rows(lp, rows_ - n, list.data());
+  rows_ = n;
+  rows_changed_ = true;
+  // Deleting a non-basic row leaves one basic variable too many: restart from the slack basis
+  // (dual feasible, every column boxed).
+  int basic = 0;
+  for (int i = 1; i <= rows_; ++i) basic += glp_get_row_stat(lp, i) == GLP_BS;
+  for (int j = 1; j <= d_; ++j) basic += glp_get_col_stat(lp, j) == GLP_BS;
+  if (basic != rows_) glp_std_basis(lp);
+}
+
+void LpStack::set_box(const Box& box) {
+  if (box.dim() != d_) {
+    throw InvalidInput(fmt::format("LpStack: box has dimension {}, the problem {}", box.dim(), d_));
+  }
+  GlpkSession session;
+  for (int j = 0; j < d_; ++j) {
+    const double lo = box.lower[j], hi = box.upper[j];
+    glp_set_col_bnds(impl_->lp, j + 1, lo < hi ? GLP_DB : GLP_FX, lo, lo < hi ? hi : lo);
+  }
+  rows_changed_ = true;
+}
+
+LpResult LpStack::minimize(const Eigen::Ref<const Eigen::VectorXd>& c) {
+  if (c.size() != d_) {
+    throw InvalidInput(
+        fmt::format("LpStack: objective has {} entries, the problem {}", c.size(), d_));
+  }
+  if (!c.allFinite()) throw InvalidInput("LpStack: objective is not finite");
+  GlpkSession session;
+  glp_prob* lp = impl_->lp;
+  const double scale = c.lpNorm<Eigen::Infinity>();
+  for (int j = 0; j < d_; ++j) glp_set_obj_coef(lp, j + 1, scale > 0.0 ? c[j] / scale : 0.0);
+  const int before = glp_get_it_cnt(lp);
+  LpResult r;
+  r.status = solve(lp, rows_changed_ ? GLP_DUALP : GLP_PRIMAL);
+  r.iterations = glp_get_it_cnt(lp) - before;
+  ++solves_;
+  rows_changed_ = r.status != LpStatus::kOptimal;  // a failed solve leaves no usable basis
+  if (r.status == LpStatus::kOptimal) {
+    r.argmin.resize(d_);
+    for (int j = 0; j < d_; ++j) {
+      const double lo = glp_get_col_lb(lp, j + 1), hi = glp_get_col_ub(lp, j + 1);
+      r.argmin[j] = std::clamp(glp_get_col_prim(lp, j + 1), lo, hi);
+    }
+    r.value = c.dot(r.argmin);
+  } else if (r.status == LpStatus::kError) {
+    glp_std_basis(lp);
+  }
+  return r;
+}
+
 ChebyshevBall chebyshev_center(const Polytope& P) {
   const int d = P.dim();
   ChebyshevBall ball;

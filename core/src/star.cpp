@@ -96,6 +96,21 @@ Star Star::advanced_to_split(const Network& net) const {
   return s;
 }
 
+void Star::fix_neuron(int neuron, bool active) {
+  assert(is_open(neuron));
+  StarAccess::fix(*this, neuron, active, std::nullopt);
+}
+
+void Star::split_neuron(int neuron, bool active) {
+  assert(is_open(neuron));
+  const Eigen::VectorXd m = M_.row(neuron).transpose();
+  const double v = v_[neuron];
+  StarAccess::fix(*this, neuron, active,
+                  active ? polytope_.with_row(-m, v) : polytope_.with_row(m, -v));
+}
+
+void Star::advance_to_split(const Network& net) { StarAccess::advance_to_split(*this, net); }
+
 void Star::box_ranges(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
   const Box& box = polytope_.box();
   const Eigen::VectorXd mid = box.center();

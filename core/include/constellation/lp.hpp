@@ -82,6 +82,44 @@ class LinearOracle {
   mutable std::atomic<long> calls_{0};
 };
 
+// A GLPK problem kept across solves for depth-first enumeration (enumerate.hpp): rows are
+// pushed and popped like a stack (a child star is its parent plus one row), the box is the
+// column bounds, and every solve warm-starts from the previous optimal basis. After a push
+// the old basis stays dual feasible (the new row enters basic), so the next solve runs the
+// dual simplex; after an objective change alone it stays primal feasible (primal simplex).
+// A pop that leaves the basis invalid falls back to the slack basis. Rows are normalised to
+// unit Euclidean norm as in the "glpk" oracle. A failed warm solve is retried like the
+// oracle's (scaling, advanced basis, then exact arithmetic).
+//
+// Not thread-safe: one object per thread, created and destroyed on that thread (GLPK's
+// environment is thread-local).
+class LpStack {
+ public:
+  explicit LpStack(const Box& box);
+  ~LpStack();
+  LpStack(const LpStack&) = delete;
+  LpStack& operator=(const LpStack&) = delete;
+
+  int num_rows() const { return rows_; }
+  // Appends the row a·x ≤ beta. Throws InvalidInput on a size mismatch or a non-finite entry.
+  void push_row(const Eigen::Ref<const Eigen::VectorXd>& a, double beta);
+  // Removes the rows after the first n (n ≤ num_rows()).
+  void pop_to(int n);
+  // Replaces the column bounds (e.g. by a tightened box of the same dimension).
+  void set_box(const Box& box);
+  // min c·x over {x ∈ box : rows}. The argmin is clamped to the box.
+  LpResult minimize(const Eigen::Ref<const Eigen::VectorXd>& c);
+  long solves() const { return solves_; }
+
+ private:
+  struct Impl;
+  Impl* impl_;
+  int d_ = 0;
+  int rows_ = 0;
+  long solves_ = 0;
+  bool rows_changed_ = true;
+};
+
 // True when GLPK keeps its environment thread-locally (concurrent solves need no lock).
 bool glpk_thread_local_environment();
 

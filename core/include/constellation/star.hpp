@@ -59,6 +59,16 @@ class Star {
   // Replaces P (e.g. by P with a tightened bounding box); the map is unchanged.
   void set_polytope(Polytope P) { polytope_ = std::move(P); }
 
+  // In-place steps for callers that decide signs themselves (enumerate.hpp): the same edits
+  // step_relu makes on its children, without copying the star per neuron.
+  // Fixes open neuron j with P unchanged; the caller has proved that z_j has that sign on P.
+  void fix_neuron(int neuron, bool active);
+  // Fixes open neuron j and adds its side's row to P: −m_j·x ≤ v_j (active, z_j ≥ 0) or
+  // m_j·x ≤ −v_j (inactive, z_j ≤ 0).
+  void split_neuron(int neuron, bool active);
+  // advanced_to_split() in place.
+  void advance_to_split(const Network& net);
+
  private:
   friend struct StarAccess;  // step_relu builds children
   Polytope polytope_;
