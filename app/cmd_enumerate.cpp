@@ -6,8 +6,9 @@
 //
 // Output: the envelope plus {"network", "box" (the box enumerated), "clipped_to_domain" (nnet),
 // "status", "regions", "lp_calls", "splits", "lp_failures", "simplex_iterations", "tasks",
-// "seconds", "layers": [{"stars", "splits", "lp_calls", "fixed_by_box", "fixed_by_lp",
-// "split_by_witness"} per hidden layer], "options": {...}}; with --patterns, "patterns".
+// "seconds", "cpu_seconds", "layers": [{"stars", "splits", "lp_calls", "fixed_by_box",
+// "fixed_by_lp", "split_by_witness"} per hidden layer], "options": {...}}; with --patterns,
+// "patterns".
 #include <fmt/format.h>
 
 #include <memory>
@@ -90,6 +91,7 @@ int run(EnumerateCliOptions& o) {
   report["simplex_iterations"] = r.simplex_iterations;
   report["tasks"] = r.tasks;
   report["seconds"] = json_number(r.seconds);
+  report["cpu_seconds"] = json_number(r.cpu_seconds);
   report["layers"] = layers_json(r);
   report["options"] = {{"threads", o.run.threads},
                        {"frontier", o.run.frontier},

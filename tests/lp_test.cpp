@@ -317,3 +317,58 @@ TEST_CASE("GLPK is safe to call from OpenMP threads", "[lp]") {
   CHECK(optimal > 50);
   CHECK(optimal < kProblems);  // both outcomes exercised
 }
+
+TEST_CASE("LpStack: warm-started solves equal fresh GLPK solves while rows are pushed and popped",
+          "[lp]") {
+  const auto fresh = make_linear_oracle("glpk");
+  RandomStream rng(77, derive_stream(StreamPurpose::kCaseGeneration, 5));
+  const int d = 5;
+  const Box box =
+      Box::validated(Eigen::VectorXd::Constant(d, -1.0), Eigen::VectorXd::Constant(d, 1.0));
+  LpStack stack(box);
+  Polytope P(box);
+  std::vector<Polytope> history{P};
+  int compared = 0;
+  // Rows through random points near the centre keep P non-empty (the origin stays inside).
+  for (int r = 0; r < 24; ++r) {
+    const Eigen::VectorXd a = rng.normal_vector(d);
+    const double beta = 0.2 + 0.3 * rng.uniform();
+    stack.push_row(a, beta);
+    P = P.with_row(a, beta);
+    history.push_back(P);
+    REQUIRE(stack.num_rows() == r + 1);
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::VectorXd c = rng.normal_vector(d);
+      const LpResult warm = stack.minimize(c);
+      const LpResult cold = fresh->minimize(P, c);
+      REQUIRE(warm.status == LpStatus::kOptimal);
+      REQUIRE(cold.status == LpStatus::kOptimal);
+      CHECK(warm.value == Approx(cold.value).margin(1e-7));
+      CHECK(P.contains(warm.argmin, Tolerances{1e-7, 1e-9}));
+      ++compared;
+    }
+  }
+  // Backtrack: pop to earlier prefixes and compare again (the basis may become invalid).
+  for (int n : {20, 13, 13, 7, 0}) {
+    stack.pop_to(n);
+    REQUIRE(stack.num_rows() == n);
+    const Eigen::VectorXd c = rng.normal_vector(d);
+    const LpResult warm = stack.minimize(c);
+    const LpResult cold = fresh->minimize(history[static_cast<std::size_t>(n)], c);
+    REQUIRE(warm.status == LpStatus::kOptimal);
+    CHECK(warm.value == Approx(cold.value).margin(1e-7));
+    ++compared;
+  }
+  CHECK(stack.solves() == compared);
+  // A tighter box as column bounds, and an infeasible row.
+  Box small = box;
+  small.upper[0] = -0.5;
+  stack.set_box(small);
+  Eigen::VectorXd e0 = Eigen::VectorXd::Zero(d);
+  e0[0] = 1.0;
+  CHECK(stack.minimize(-e0).value == Approx(0.5).margin(1e-9));  // min −x0 = 0.5 at x0 = −0.5
+  stack.push_row(-e0, -0.9);                                     // x0 ≥ 0.9: empty
+  CHECK(stack.minimize(e0).status == LpStatus::kInfeasible);
+  CHECK_THROWS_AS(stack.push_row(Eigen::VectorXd::Zero(3), 1.0), InvalidInput);
+  CHECK_THROWS_AS(stack.minimize(Eigen::VectorXd::Zero(4)), InvalidInput);
+}

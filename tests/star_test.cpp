@@ -418,3 +418,28 @@ TEST_CASE("split_leaf_at_limit separates f <= C from f >= C", "[star]") {
   const auto oracle = make_linear_oracle("auto");
   REQUIRE_THROWS_AS(split_leaf_at_limit(net, leaf, 0.0, *oracle), InvalidInput);  // not a leaf
 }
+
+TEST_CASE("star: in-place fix_neuron / split_neuron make step_relu's children", "[star]") {
+  const Network net = random_net({2, 4, 3, 1}, 21);
+  const auto oracle = make_linear_oracle("glpk");
+  const Star s = Star::root(net, cube(2, -1.0, 1.0)).advanced_to_split(net);
+  const int j = s.open_neurons().front();
+  const StepReluResult r = step_relu(net, s, j, *oracle);
+  for (const bool active : {true, false}) {
+    const std::optional<Star>& child = active ? r.active : r.inactive;
+    if (!child) continue;
+    Star mine = s;
+    if (r.sign_stable) {
+      mine.fix_neuron(j, active);
+    } else {
+      mine.split_neuron(j, active);
+    }
+    mine.advance_to_split(net);
+    CHECK(mine.pattern() == child->pattern());
+    CHECK(mine.layer() == child->layer());
+    CHECK(mine.map_matrix() == child->map_matrix());
+    CHECK(mine.map_offset() == child->map_offset());
+    CHECK(mine.polytope().A() == child->polytope().A());
+    CHECK(mine.polytope().b() == child->polytope().b());
+  }
+}

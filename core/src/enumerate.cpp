@@ -9,6 +9,7 @@
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <deque>
 #include <exception>
 #include <utility>
@@ -158,9 +159,12 @@ class Expander {
         counts.fixed_by_box += 1;
         continue;
       }
-      const Eigen::VectorXd z = (node.witnesses.transpose() * M.row(j).transpose()).array() + v[j];
-      bool positive = z.size() > 0 && z.maxCoeff() > slack;
-      bool negative = z.size() > 0 && z.minCoeff() < -slack;
+      bool positive = false, negative = false;
+      for (Eigen::Index k = 0; k < node.witnesses.cols(); ++k) {
+        const double z = M.row(j).dot(node.witnesses.col(k)) + v[j];
+        positive = positive || z > slack;
+        negative = negative || z < -slack;
+      }
       if (positive && negative) counts.split_by_witness += 1;
       if (!negative && !side_reached(node, lp, tally, j, -1.0, slack, counts)) {
         s.fix_neuron(j, true);
@@ -300,6 +304,7 @@ std::string_view to_string(EnumerateStatus s) {
 EnumerateResult enumerate_regions(const Network& net, const Box& box,
                                   const EnumerateOptions& options) {
   const auto start = std::chrono::steady_clock::now();
+  const std::clock_t cpu_start = std::clock();
   options.validate();
   if (box.dim() != net.input_size()) {
     throw InvalidInput(fmt::format("enumerate: box has dimension {} but the network has {} inputs",
@@ -353,6 +358,7 @@ EnumerateResult enumerate_regions(const Network& net, const Box& box,
   }
   result.patterns = std::move(total.patterns);
   std::sort(result.patterns.begin(), result.patterns.end());
+  result.cpu_seconds = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }

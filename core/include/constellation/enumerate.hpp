@@ -92,6 +92,9 @@ struct EnumerateResult {
   int tasks = 0;                             // depth-first tasks after the breadth-first frontier
   int threads = 0;                           // threads used
   double seconds = 0.0;                      // wall time of the whole call
+  // Processor time of the whole process during the call, all threads (std::clock): on a
+  // shared machine a one-thread run's wall time is this plus the time spent waiting for a core.
+  double cpu_seconds = 0.0;
   std::vector<EnumerateLayerCounts> layers;  // one per hidden layer
   std::vector<std::string> patterns;         // with collect_patterns, sorted
 };
