@@ -65,6 +65,7 @@ json layers_json(const EnumerateResult& r) {
                       {"splits", c.splits},
                       {"lp_calls", c.lp_calls},
                       {"fixed_by_box", c.fixed_by_box},
+                      {"fixed_by_rows", c.fixed_by_rows},
                       {"fixed_by_lp", c.fixed_by_lp},
                       {"split_by_witness", c.split_by_witness}});
   return layers;
@@ -97,6 +98,7 @@ int run(EnumerateCliOptions& o) {
                        {"frontier", o.run.frontier},
                        {"max_witnesses", o.run.max_witnesses},
                        {"tighten_box", o.run.tighten_box},
+                       {"row_bounds", o.run.row_bounds},
                        {"max_regions", o.run.max_regions},
                        {"empty_radius", json_number(o.run.tol.empty_radius)}};
   if (o.patterns) report["patterns"] = r.patterns;
@@ -125,6 +127,8 @@ const RegisterCommand kRegister{Command{
           ->capture_default_str();
       app.add_flag("--no-tighten-box{false}", o->run.tighten_box,
                    "do not propagate rows into the star's box");
+      app.add_flag("--no-row-bounds{false}", o->run.row_bounds,
+                   "no single-row Lagrangian bounds before an LP");
       app.add_flag("--patterns", o->patterns, "list every region's activation pattern");
       return [o] { return run(*o); };
     }}};

@@ -1153,6 +1153,90 @@ def section_primitives(R, suites):
     return any_
 
 
+# --- region enumeration --------------------------------------------------------------------
+
+def section_enumerate(R, enum_dir):
+    """ACAS Xu 1-1 over property 1's box: `constellation enumerate` runs next to nnenum."""
+    R.add("## Region enumeration: ACAS Xu against nnenum")
+    R.add()
+    ref = load_json(os.path.join(enum_dir, "nnenum_reference.json"))
+    runs = {}
+    for path in sorted(glob.glob(os.path.join(enum_dir, "acasxu_1_1_property1_threads*_run*.json"))):
+        r = load_json(path)
+        if r:
+            runs.setdefault(r["threads"], []).append(r)
+    if not runs:
+        R.add("`constellation enumerate` has not run on the property-1 box (reports/enumerate/).")
+        R.add()
+        return
+    R.add("Every non-empty activation region of ACAS Xu network 1-1 "
+          "(`datasets/acasxu/ACASXU_run2a_1_1_batch_2000.nnet`) over property 1's input box, raw "
+          "units ρ ∈ [55947.691, 60760], θ, ψ ∈ [−π, π], v_own ∈ [1145, 1200], v_int ∈ [0, 60], "
+          "without Gaussian masses (`enumerate.hpp`: star sets, box propagation, witness points, "
+          "single-row Lagrangian bounds, one warm-started GLPK problem per depth-first task). "
+          "`seconds` is wall time, `cpu` the process's CPU time (all threads). The machine is "
+          "shared (other builds and experiments run at the same time: see the load column), so "
+          "wall times are upper bounds of the unloaded figures and thread scaling is not "
+          "measurable here beyond the per-run numbers shown.")
+    R.add()
+    rows = []
+    if ref:
+        rows.append((f"nnenum exact mode ({ref.get('note', 'reference')})", "1 process",
+                     f"{ref['regions']:,}", f"{ref['lp_calls']:,}", f"{ref['seconds']:.3g} s", "–",
+                     "–", "×1"))
+    best = None
+    for t in sorted(runs):
+        rs = runs[t]
+        wall = sorted(r["seconds"] for r in rs)
+        cpu = sorted(r.get("cpu_seconds", float("nan")) for r in rs)
+        med = wall[len(wall) // 2]
+        cmed = cpu[len(cpu) // 2]
+        loads = [r.get("load_average_1min") for r in rs if r.get("load_average_1min") is not None]
+        regions = {r["regions"] for r in rs}
+        lps = {r["lp_calls"] for r in rs}
+        speed = f"×{ref['seconds'] / med:.1f} (CPU ×{ref['seconds'] / cmed:.1f})" if ref else "–"
+        rows.append(("constellation enumerate", f"{t}",
+                     ", ".join(f"{x:,}" for x in sorted(regions)),
+                     ", ".join(f"{x:,}" for x in sorted(lps)),
+                     f"{med:.3g} s (min {wall[0]:.3g}, max {wall[-1]:.3g}, {len(wall)} runs)",
+                     f"{cmed:.3g} s", f"{min(loads):.1f}–{max(loads):.1f}" if loads else "–", speed))
+        if t == 1:
+            best = (med, cmed, regions, lps)
+    R.add(table(["tool", "threads", "regions", "LPs", "seconds (median)", "cpu (median)",
+                 "load avg (1 min)", "vs nnenum"], rows))
+    R.add()
+    if best and ref:
+        med, cmed, regions, lps = best
+        same = regions == {ref["regions"]}
+        R.headline.append(
+            f"ACAS Xu 1-1, property-1 box: **{', '.join(str(x) for x in sorted(regions))}** "
+            f"regions ({'the same as' if same else 'differs from'} nnenum's {ref['regions']}) "
+            f"with {', '.join(str(x) for x in sorted(lps))} LPs in **{med:.3g} s** wall "
+            f"({cmed:.3g} s CPU) on one thread (nnenum {ref['seconds']:g} s; target ≤ "
+            f"{ref['seconds'] / 10:.2g} s)")
+    one = runs.get(1, [None])[0]
+    if one and one.get("layers"):
+        R.add("Work per hidden layer (one-thread run): stars = activation patterns of layers 0..k "
+              "that are non-empty in the box; decisions of a neuron's sign by interval arithmetic "
+              "on the star's propagated box, by a single-row Lagrangian bound, by an LP, and "
+              "splits proved by witness points without an LP.")
+        R.add()
+        rows = []
+        for k, l in enumerate(one["layers"]):
+            rows.append((f"{k}", f"{l['stars']:,}", f"{l['splits']:,}", f"{l['lp_calls']:,}",
+                         f"{l['fixed_by_box']:,}", f"{l.get('fixed_by_rows', 0):,}",
+                         f"{l['fixed_by_lp']:,}", f"{l['split_by_witness']:,}"))
+        R.add(table(["layer", "stars", "splits", "LPs", "fixed by box", "fixed by rows",
+                     "fixed by LP", "split by witness"], rows))
+        R.add()
+    R.add("Reproduce: `constellation enumerate datasets/acasxu/ACASXU_run2a_1_1_batch_2000.nnet "
+          "--lower 55947.691,-3.141592653589793,-3.141592653589793,1145,0 --upper "
+          "60760,3.141592653589793,3.141592653589793,1200,60 --threads T` "
+          "(`scripts/enumerate_acasxu` writes the runs above); `bench_enumerate` times a sub-box "
+          "and, on request, the full box.")
+    R.add()
+
+
 # --- verification --------------------------------------------------------------------------
 
 def section_verify(R, verify_dir, machine):
@@ -1300,6 +1384,7 @@ def main():
     section_censored(R, suites)
     section_samplers(R, suites)
     section_primitives(R, suites)
+    section_enumerate(R, os.path.join(reports, "enumerate"))
     section_verify(R, os.path.join(reports, "verify"), machine)
     section_compare(R, cmp_doc)
     body = R.lines

@@ -12,6 +12,7 @@
 #include <ctime>
 #include <deque>
 #include <exception>
+#include <limits>
 #include <utility>
 
 #include "constellation/error.hpp"
@@ -21,13 +22,10 @@
 namespace constellation {
 namespace {
 
-// A star waiting to be expanded, with points known to lie in its polytope (columns) and the
-// number of its leading rows that the task's LpStack already holds (depth-first order
-// guarantees that a child's parent rows are still on the stack when the child is popped).
+// A star waiting to be expanded, with points known to lie in its polytope (columns).
 struct Node {
   Star star;
   Eigen::MatrixXd witnesses;
-  int lp_prefix = 0;
 };
 
 // Counters of one task, merged in task order.
@@ -52,6 +50,7 @@ struct Tally {
       a.fixed_by_box += b.fixed_by_box;
       a.fixed_by_lp += b.fixed_by_lp;
       a.split_by_witness += b.split_by_witness;
+      a.fixed_by_rows += b.fixed_by_rows;
     }
     patterns.insert(patterns.end(), std::make_move_iterator(other.patterns.begin()),
                     std::make_move_iterator(other.patterns.end()));
@@ -99,14 +98,35 @@ void tighten_box(Star& s) {
   if (changed) s.set_polytope(P.with_box(std::move(box)));
 }
 
-// Brings the task's LP to node's polytope: pop to the shared prefix, push the rest, set the box.
-void sync_lp(LpStack& lp, const Node& node) {
-  const Polytope& P = node.star.polytope();
-  assert(node.lp_prefix <= lp.num_rows());
-  lp.pop_to(node.lp_prefix);
-  for (int r = node.lp_prefix; r < P.num_rows(); ++r)
-    lp.push_row(P.A().row(r).transpose(), P.b()[r]);
-  lp.set_box(P.box());
+// A lower bound of g·x + g0 over P from one row a·x ≤ β at a time (Lagrangian relaxation with
+// the box kept: for every λ ≥ 0, min_box (g + λa)·x + g0 − λβ bounds the minimum over P). The
+// bound is concave piecewise linear in λ, so its maximum sits at λ = 0 or at a breakpoint
+// λ = −g_i/a_i > 0, where a coefficient changes sign. Widened by a relative 1e-12 of the
+// magnitude of the sum against rounding. Returns the best bound over the rows.
+double row_lagrangian_bound(const Polytope& P, const Eigen::Ref<const Eigen::VectorXd>& g,
+                            double g0) {
+  const Box& box = P.box();
+  const int d = P.dim();
+  auto value = [&](const auto& a, double beta, double lambda) {
+    double sum = g0 - lambda * beta, magnitude = std::abs(g0) + lambda * std::abs(beta);
+    for (int i = 0; i < d; ++i) {
+      const double c = g[i] + lambda * a[i];
+      sum += std::min(c * box.lower[i], c * box.upper[i]);
+      magnitude += std::abs(c) * std::max(std::abs(box.lower[i]), std::abs(box.upper[i]));
+    }
+    return sum - 1e-12 * magnitude;
+  };
+  double best = -std::numeric_limits<double>::infinity();
+  for (int r = 0; r < P.num_rows(); ++r) {
+    const auto a = P.A().row(r);
+    const double beta = P.b()[r];
+    for (int i = 0; i < d; ++i) {
+      if (a[i] == 0.0) continue;
+      const double lambda = -g[i] / a[i];
+      if (lambda > 0.0 && std::isfinite(lambda)) best = std::max(best, value(a, beta, lambda));
+    }
+  }
+  return best;
 }
 
 void add_witness(Eigen::MatrixXd& W, const Eigen::VectorXd& x, int max_witnesses) {
@@ -124,8 +144,8 @@ class Expander {
   Expander(const Network& net, const EnumerateOptions& o) : net_(net), o_(o) {}
 
   // Expands `node` until it splits (children appended to `out`, active first) or is a leaf.
+  // The LP is brought to the star's polytope only before its first LP (LpStack::sync).
   void expand(Node& node, LpStack& lp, Tally& tally, std::vector<Node>& out) const {
-    sync_lp(lp, node);
     Star& s = node.star;
     while (!s.is_leaf(net_)) {
       const int split = decide_layer(node, lp, tally);
@@ -134,7 +154,7 @@ class Expander {
         s.advance_to_split(net_);
         continue;
       }
-      split_children(node, split, lp.num_rows(), tally, out);
+      split_children(node, split, tally, out);
       return;
     }
     tally.regions += 1;
@@ -166,6 +186,15 @@ class Expander {
         negative = negative || z < -slack;
       }
       if (positive && negative) counts.split_by_witness += 1;
+      if (o_.row_bounds && positive != negative) {  // one side open: try the rows before an LP
+        const Eigen::VectorXd g = positive ? Eigen::VectorXd(M.row(j).transpose())
+                                           : Eigen::VectorXd(-M.row(j).transpose());
+        if (row_lagrangian_bound(s.polytope(), g, positive ? v[j] : -v[j]) >= -slack) {
+          s.fix_neuron(j, positive);
+          counts.fixed_by_rows += 1;
+          continue;
+        }
+      }
       if (!negative && !side_reached(node, lp, tally, j, -1.0, slack, counts)) {
         s.fix_neuron(j, true);
         counts.fixed_by_lp += 1;
@@ -187,6 +216,7 @@ class Expander {
   bool side_reached(Node& node, LpStack& lp, Tally& tally, int j, double sign, double slack,
                     EnumerateLayerCounts& counts) const {
     const Eigen::VectorXd c = -sign * node.star.map_matrix().row(j).transpose();
+    lp.sync(node.star.polytope());  // no-op when already in sync (a few comparisons)
     const LpResult r = lp.minimize(c);
     counts.lp_calls += 1;
     tally.iterations += r.iterations;
@@ -201,14 +231,14 @@ class Expander {
     return true;
   }
 
-  void split_children(Node& node, int j, int lp_rows, Tally& tally, std::vector<Node>& out) const {
+  void split_children(Node& node, int j, Tally& tally, std::vector<Node>& out) const {
     Star& s = node.star;
     tally.layers[static_cast<std::size_t>(s.layer())].splits += 1;
     const Eigen::VectorXd m = s.map_matrix().row(j).transpose();
     const Eigen::VectorXd z = (node.witnesses.transpose() * m).array() + s.map_offset()[j];
     const double tol = o_.tol.feasibility * std::max(1.0, std::abs(s.map_offset()[j]));
     for (const bool active : {true, false}) {
-      Node child{s, Eigen::MatrixXd(s.dim(), 0), lp_rows};
+      Node child{s, Eigen::MatrixXd(s.dim(), 0)};
       for (Eigen::Index k = 0; k < z.size(); ++k) {
         if (active ? z[k] >= -tol : z[k] <= tol)
           add_witness(child.witnesses, node.witnesses.col(k), o_.max_witnesses);
@@ -244,7 +274,6 @@ std::deque<Node> expand_frontier(const Expander& expander, Node root, int fronti
   while (!queue.empty() && static_cast<int>(queue.size()) < frontier && !budget.stop) {
     Node node = std::move(queue.front());
     queue.pop_front();
-    node.lp_prefix = 0;  // breadth-first: the LP holds another branch, rebuild
     children.clear();
     const long before = tally.regions;
     expander.expand(node, lp, tally, children);
@@ -257,7 +286,6 @@ std::deque<Node> expand_frontier(const Expander& expander, Node root, int fronti
 // One depth-first task on its own LP.
 void run_task(const Expander& expander, Node root, Tally& tally, Budget& budget) {
   LpStack lp(root.star.polytope().box());
-  root.lp_prefix = 0;
   std::vector<Node> stack;
   stack.push_back(std::move(root));
   std::vector<Node> children;
@@ -319,7 +347,7 @@ EnumerateResult enumerate_regions(const Network& net, const Box& box,
   EnumerateResult result;
   result.threads = options.threads > 0 ? options.threads : omp_get_max_threads();
   const Expander expander(scaled, options);
-  Node root{Star::root(scaled, cube).advanced_to_split(scaled), Eigen::MatrixXd::Zero(d, 1), 0};
+  Node root{Star::root(scaled, cube).advanced_to_split(scaled), Eigen::MatrixXd::Zero(d, 1)};
   Tally total(hidden);
   Budget budget;
   budget.max_regions = options.max_regions;

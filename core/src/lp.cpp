@@ -471,7 +471,7 @@ struct LpStack::Impl {
   glp_prob* lp = nullptr;
 };
 
-LpStack::LpStack(const Box& box) : impl_(new Impl), d_(box.dim()) {
+LpStack::LpStack(const Box& box) : impl_(new Impl), d_(box.dim()), box_(box) {
   GlpkSession session;
   impl_->lp = glp_create_prob();
   glp_set_obj_dir(impl_->lp, GLP_MIN);
@@ -507,6 +507,8 @@ void LpStack::push_row(const Eigen::Ref<const Eigen::VectorXd>& a, double beta) 
   }
   glp_set_mat_row(lp, row, static_cast<int>(index.size()) - 1, index.data(), value.data());
   glp_set_row_bnds(lp, row, GLP_UP, 0.0, beta * inv);
+  row_data_.insert(row_data_.end(), a.data(), a.data() + d_);
+  row_bound_.push_back(beta);
   ++rows_;
   rows_changed_ = true;
 }
@@ -521,6 +523,8 @@ void LpStack::pop_to(int n) {
   for (int i = n + 1; i <= rows_; ++i) list.push_back(i);
   glp_del_rows(lp, rows_ - n, list.data());
   rows_ = n;
+  row_data_.resize(static_cast<std::size_t>(n) * static_cast<std::size_t>(d_));
+  row_bound_.resize(static_cast<std::size_t>(n));
   rows_changed_ = true;
   // Deleting a non-basic row leaves one basic variable too many: restart from the slack basis
   // (dual feasible, every column boxed).
@@ -534,12 +538,33 @@ void LpStack::set_box(const Box& box) {
   if (box.dim() != d_) {
     throw InvalidInput(fmt::format("LpStack: box has dimension {}, the problem {}", box.dim(), d_));
   }
+  box_ = box;
   GlpkSession session;
   for (int j = 0; j < d_; ++j) {
     const double lo = box.lower[j], hi = box.upper[j];
     glp_set_col_bnds(impl_->lp, j + 1, lo < hi ? GLP_DB : GLP_FX, lo, lo < hi ? hi : lo);
   }
   rows_changed_ = true;
+}
+
+void LpStack::sync(const Polytope& P) {
+  if (P.dim() != d_) {
+    throw InvalidInput(
+        fmt::format("LpStack: polytope has dimension {}, the problem {}", P.dim(), d_));
+  }
+  const Eigen::MatrixXd& A = P.A();
+  const Eigen::VectorXd& b = P.b();
+  int common = 0;
+  while (common < rows_ && common < P.num_rows()) {
+    const double* mine = row_data_.data() + static_cast<std::size_t>(common) * d_;
+    bool same = row_bound_[static_cast<std::size_t>(common)] == b[common];
+    for (int j = 0; j < d_ && same; ++j) same = mine[j] == A(common, j);
+    if (!same) break;
+    ++common;
+  }
+  pop_to(common);
+  for (int r = common; r < P.num_rows(); ++r) push_row(A.row(r).transpose(), b[r]);
+  if (box_.lower != P.box().lower || box_.upper != P.box().upper) set_box(P.box());
 }
 
 LpResult LpStack::minimize(const Eigen::Ref<const Eigen::VectorXd>& c) {

@@ -11,6 +11,9 @@
 //      z_j ≥ −slack on the box fixes j active, z_j ≤ slack inactive (no LP);
 //   2. witness points of P (LP optimisers found on the way, the box centre at the root): one
 //      witness with z_j > slack and one with z_j < −slack prove both sides non-empty (no LP);
+//   2b. if witnesses show one side only, the Lagrangian bound of each single row of P with the
+//      box (max over λ ≥ 0 of min_box (±m_j + λa)·x ± v_j − λβ, exact at a breakpoint) may
+//      prove the other side empty (no LP);
 //   3. otherwise one LP for the side no witness covers (min or max of z_j over P): a value
 //      beyond the slab proves the side non-empty and its optimiser becomes a witness, else j
 //      is fixed to the other side.
@@ -52,6 +55,8 @@ struct EnumerateOptions {
   int max_witnesses = 16;
   // Tighten the star's box by propagating its rows after each split (step 1 above).
   bool tighten_box = true;
+  // Before an LP, try the Lagrangian bound of each single row of P with the box (step 2b).
+  bool row_bounds = true;
   // Stop after this many regions (status kBudget; counts then depend on scheduling); 0: none.
   long max_regions = 0;
   // Record every region's activation pattern (Star::pattern(): '1' active, '0' inactive per
@@ -77,6 +82,7 @@ struct EnumerateLayerCounts {
   long splits = 0;            // splits on a neuron of layer k
   long lp_calls = 0;          // LPs solved for neurons of layer k
   long fixed_by_box = 0;      // neuron decisions settled by interval arithmetic on the box
+  long fixed_by_rows = 0;     // neurons proved stable by a single-row Lagrangian bound
   long fixed_by_lp = 0;       // neurons proved stable by an LP
   long split_by_witness = 0;  // neurons proved unstable by witnesses alone
 };
@@ -89,9 +95,9 @@ struct EnumerateResult {
   long lp_failures = 0;  // LPs that returned an error or "infeasible" on a set with a witness:
                          // the neuron was then split without proof (0 in a clean run)
   long simplex_iterations = 0;
-  int tasks = 0;                             // depth-first tasks after the breadth-first frontier
-  int threads = 0;                           // threads used
-  double seconds = 0.0;                      // wall time of the whole call
+  int tasks = 0;         // depth-first tasks after the breadth-first frontier
+  int threads = 0;       // threads used
+  double seconds = 0.0;  // wall time of the whole call
   // Processor time of the whole process during the call, all threads (std::clock): on a
   // shared machine a one-thread run's wall time is this plus the time spent waiting for a core.
   double cpu_seconds = 0.0;

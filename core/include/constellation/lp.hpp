@@ -107,6 +107,10 @@ class LpStack {
   void pop_to(int n);
   // Replaces the column bounds (e.g. by a tightened box of the same dimension).
   void set_box(const Box& box);
+  // Makes the problem P: keeps the longest prefix of rows equal (bit for bit) to P's first
+  // rows, pops the others, pushes P's remaining rows, and sets P's box if it differs. A
+  // depth-first walk over stars (each a copy of its parent plus rows) pushes one row per step.
+  void sync(const Polytope& P);
   // min c·x over {x ∈ box : rows}. The argmin is clamped to the box.
   LpResult minimize(const Eigen::Ref<const Eigen::VectorXd>& c);
   long solves() const { return solves_; }
@@ -114,6 +118,9 @@ class LpStack {
  private:
   struct Impl;
   Impl* impl_;
+  std::vector<double> row_data_;  // the rows as pushed (d values each) and their bounds
+  std::vector<double> row_bound_;
+  Box box_;
   int d_ = 0;
   int rows_ = 0;
   long solves_ = 0;
