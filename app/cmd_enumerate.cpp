@@ -5,10 +5,10 @@
 // over the box intersected with the domain, so the box is intersected first (as in `bounds`).
 //
 // Output: the envelope plus {"network", "box" (the box enumerated), "clipped_to_domain" (nnet),
-// "status", "regions", "lp_calls", "splits", "lp_failures", "simplex_iterations", "tasks",
-// "seconds", "cpu_seconds", "layers": [{"stars", "splits", "lp_calls", "fixed_by_box",
-// "fixed_by_lp", "split_by_witness"} per hidden layer], "options": {...}}; with --patterns,
-// "patterns".
+// "threads", "status", "regions", "lp_calls", "splits", "lp_failures", "simplex_iterations",
+// "tasks", "largest_task_regions", "seconds", "cpu_seconds", "layers": [{"stars", "splits",
+// "lp_calls", "fixed_by_box", "fixed_by_rows", "fixed_by_lp", "split_by_witness"} per hidden
+// layer], "options": {...}}; with --patterns, "patterns".
 #include <fmt/format.h>
 
 #include <memory>
@@ -91,6 +91,7 @@ int run(EnumerateCliOptions& o) {
   report["lp_failures"] = r.lp_failures;
   report["simplex_iterations"] = r.simplex_iterations;
   report["tasks"] = r.tasks;
+  report["largest_task_regions"] = r.largest_task_regions;
   report["seconds"] = json_number(r.seconds);
   report["cpu_seconds"] = json_number(r.cpu_seconds);
   report["layers"] = layers_json(r);

@@ -372,7 +372,10 @@ EnumerateResult enumerate_regions(const Network& net, const Box& box,
     }
   }
   if (failure) std::rethrow_exception(failure);
-  for (Tally& t : tallies) total.merge(t);
+  for (Tally& t : tallies) {
+    result.largest_task_regions = std::max(result.largest_task_regions, t.regions);
+    total.merge(t);
+  }
 
   result.status =
       budget.stop.load() && !failure ? EnumerateStatus::kBudget : EnumerateStatus::kComplete;

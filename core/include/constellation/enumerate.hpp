@@ -95,7 +95,11 @@ struct EnumerateResult {
   long lp_failures = 0;  // LPs that returned an error or "infeasible" on a set with a witness:
                          // the neuron was then split without proof (0 in a clean run)
   long simplex_iterations = 0;
-  int tasks = 0;         // depth-first tasks after the breadth-first frontier
+  int tasks = 0;  // depth-first tasks after the breadth-first frontier
+  // Regions of the largest task: with T threads the wall time is at least about
+  // max(total / T, largest task) of the work, so regions / largest_task_regions bounds the
+  // speed-up that threads can give on this tree.
+  long largest_task_regions = 0;
   int threads = 0;       // threads used
   double seconds = 0.0;  // wall time of the whole call
   // Processor time of the whole process during the call, all threads (std::clock): on a
