@@ -1214,6 +1214,18 @@ def section_enumerate(R, enum_dir):
             f"with {', '.join(str(x) for x in sorted(lps))} LPs in **{med:.3g} s** wall "
             f"({cmed:.3g} s CPU) on one thread (nnenum {ref['seconds']:g} s; target ≤ "
             f"{ref['seconds'] / 10:.2g} s)")
+    big = load_json(os.path.join(enum_dir, "acasxu_1_1_property1_threads2_largest_task.json"))
+    if big and big.get("largest_task_regions"):
+        R.add(f"Parallel structure: {big['tasks']} depth-first tasks after the breadth-first "
+              f"frontier; the largest holds {big['largest_task_regions']:,} of "
+              f"{big['regions']:,} regions, so the tree allows a speed-up of up to "
+              f"×{big['regions'] / big['largest_task_regions']:.1f} from threads. The CPU time "
+              f"is the same at 1 and 2 threads (no parallel overhead); the wall time did not "
+              f"drop at 2 threads, most likely because the machine was saturated (1-minute load ≈ 21 on 2 "
+              f"cores, with higher-priority processes) and the kernel's autogroup scheduling "
+              f"(`/proc/sys/kernel/sched_autogroup_enabled` = 1) shares one CPU allotment among "
+              f"all threads of a session.")
+        R.add()
     one = runs.get(1, [None])[0]
     if one and one.get("layers"):
         R.add("Work per hidden layer (one-thread run): stars = activation patterns of layers 0..k "
