@@ -23,9 +23,10 @@
 // the first one (both children carry their half-space row and the witnesses on their side),
 // else it advances through the next dense layer. A star at the output layer is a region.
 //
-// LPs run on one GLPK problem per depth-first task (LpStack, lp.hpp): a child is its parent
-// plus one row, so descending pushes one row and backtracking pops, and each solve warm-starts
-// from the previous basis. Parallelism: the tree is first expanded breadth-first (one
+// LPs run on one GLPK problem per depth-first task (LpStack, lp.hpp), brought to a star's
+// polytope only when the star needs an LP (LpStack::sync keeps the common prefix of rows: a
+// child is its parent plus one row, so descending pushes rows and backtracking pops them), and
+// each solve warm-starts from the previous basis. Parallelism: the tree is first expanded breadth-first (one
 // thread) until `frontier` stars are waiting; those stars are the tasks, run depth-first under
 // OpenMP with dynamic scheduling. Each task starts from a fresh LP, so every count (regions,
 // LPs, splits, per layer) is independent of the number of threads.
