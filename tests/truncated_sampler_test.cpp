@@ -12,6 +12,8 @@
 #include <limits>
 
 #include "constellation/error.hpp"
+#include "constellation/exact2d_sampler.hpp"
+#include "constellation/gibbs_sampler.hpp"
 #include "constellation/normal.hpp"
 #include "constellation/tilting.hpp"
 #include "constellation/verify/stats.hpp"
@@ -78,6 +80,12 @@ TEST_CASE("names, factory, options", "[sampler]") {
   CHECK(o.validate() == "max_proposals must be >= 1 (got 0)");
   CHECK_THROWS_WITH(make_truncated_sampler("rejection", o),
                     "sampler options: max_proposals must be >= 1 (got 0)");
+  // The base class checks the options, so a sampler built without the factory checks them too.
+  const std::string why = "sampler options: max_proposals must be >= 1 (got 0)";
+  CHECK_THROWS_WITH(RejectionSampler(o), why);
+  CHECK_THROWS_WITH(TiltingSampler(o), why);
+  CHECK_THROWS_WITH(Exact2dSampler(o, Exact2dDraw::kEnvelope), why);
+  CHECK_THROWS_WITH(GibbsSampler(o), why);
   o = {};
   o.gibbs_thin = 0;
   CHECK(o.validate() == "gibbs_thin must be >= 1 (got 0)");

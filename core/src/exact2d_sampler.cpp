@@ -487,14 +487,11 @@ Eigen::Vector2d SliceMarginal2d::sample(RandomStream& rng) const {
 }
 
 Exact2dSampler::Exact2dSampler(SamplerOptions options, Exact2dDraw method)
-    : TruncatedSampler(options), method_(method) {
-  if (const std::string why = options.validate(); !why.empty())
-    throw InvalidInput("sampler options: " + why);
-}
+    : TruncatedSampler(options), method_(method) {}
 
-TruncatedDraws Exact2dSampler::sample(const Gaussian& g, const LinearConstraints& region, int n,
-                                      RandomStream& rng, const WarmStart* /*warm*/) const {
-  validate_sampler_input(name(), g, region, n);
+TruncatedDraws Exact2dSampler::sample_impl(const Gaussian& g, const LinearConstraints& region,
+                                           int n, RandomStream& rng,
+                                           const WarmStart* /*warm*/) const {
   if (!supports_dimension(g.dim()))
     throw InvalidInput(
         fmt::format("{}: needs d = 1 or d = 2, the region has d = {}", name(), g.dim()));

@@ -20,15 +20,12 @@ constexpr int kRefreshSweeps = 16;
 
 GibbsSampler::GibbsSampler(SamplerOptions options, TiltingOptions tilting)
     : TruncatedSampler(options), tilting_(tilting) {
-  if (const std::string why = options.validate(); !why.empty())
-    throw InvalidInput("sampler options: " + why);
   if (const std::string why = tilting_.validate(); !why.empty())
     throw InvalidInput("tilting options: " + why);
 }
 
-TruncatedDraws GibbsSampler::sample(const Gaussian& g, const LinearConstraints& region, int n,
-                                    RandomStream& rng, const WarmStart* warm) const {
-  validate_sampler_input(name(), g, region, n);
+TruncatedDraws GibbsSampler::sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
+                                         RandomStream& rng, const WarmStart* warm) const {
   TruncatedDraws out;
   const int d = g.dim();
   out.draws.resize(d, 0);

@@ -1290,15 +1290,12 @@ std::unique_ptr<MassEstimator> make_tilting_bound_estimator(const EstimatorOptio
 
 TiltingSampler::TiltingSampler(SamplerOptions options, TiltingOptions tilting)
     : TruncatedSampler(options), tilting_(tilting) {
-  if (const std::string why = options.validate(); !why.empty())
-    throw InvalidInput("sampler options: " + why);
   if (const std::string why = tilting_.validate(); !why.empty())
     throw InvalidInput("tilting options: " + why);
 }
 
-TruncatedDraws TiltingSampler::sample(const Gaussian& g, const LinearConstraints& region, int n,
-                                      RandomStream& rng, const WarmStart* warm) const {
-  validate_sampler_input(name(), g, region, n);
+TruncatedDraws TiltingSampler::sample_impl(const Gaussian& g, const LinearConstraints& region,
+                                           int n, RandomStream& rng, const WarmStart* warm) const {
   const auto* s = dynamic_cast<const TiltingSetup*>(warm);
   std::shared_ptr<const TiltingSetup> own;
   if (!(s && s->matches(g, region))) {

@@ -1,4 +1,4 @@
-// The truncated-Gaussian sampler family (docs/design.md §4): names, options, factory, shared input
+// The truncated-Gaussian sampler family (docs/design.md §4): names, options, factory, the entry
 // checks, and the rejection baseline. The other samplers live in tilting.cpp,
 // exact2d_sampler.cpp and gibbs_sampler.cpp.
 #include "constellation/truncated_sampler.hpp"
@@ -33,24 +33,26 @@ std::string SamplerOptions::validate() const {
   return {};
 }
 
-void validate_sampler_input(std::string_view sampler, const Gaussian& g,
-                            const LinearConstraints& region, int n) {
+TruncatedSampler::TruncatedSampler(SamplerOptions options) : options_(options) {
+  if (const std::string why = options_.validate(); !why.empty())
+    throw InvalidInput("sampler options: " + why);
+}
+
+TruncatedDraws TruncatedSampler::sample(const Gaussian& g, const LinearConstraints& region, int n,
+                                        RandomStream& rng, const WarmStart* warm) const {
+  const std::string_view sampler = name();
   if (n < 0)
     throw InvalidInput(fmt::format("{}: number of draws must be >= 0 (got {})", sampler, n));
   region.validate(fmt::format("{}: region", sampler));
   if (region.dim() != g.dim())
     throw InvalidInput(fmt::format("{}: region has dimension {} but the Gaussian has {}", sampler,
                                    region.dim(), g.dim()));
+  return sample_impl(g, region, n, rng, warm);
 }
 
-RejectionSampler::RejectionSampler(SamplerOptions options) : TruncatedSampler(options) {
-  if (const std::string why = options.validate(); !why.empty())
-    throw InvalidInput("sampler options: " + why);
-}
-
-TruncatedDraws RejectionSampler::sample(const Gaussian& g, const LinearConstraints& region, int n,
-                                        RandomStream& rng, const WarmStart* /*warm*/) const {
-  validate_sampler_input(name(), g, region, n);
+TruncatedDraws RejectionSampler::sample_impl(const Gaussian& g, const LinearConstraints& region,
+                                             int n, RandomStream& rng,
+                                             const WarmStart* /*warm*/) const {
   TruncatedDraws out;
   const int d = g.dim();
   if (region.is_trivially_empty()) {

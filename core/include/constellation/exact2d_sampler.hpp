@@ -117,9 +117,11 @@ class Exact2dSampler : public TruncatedSampler {
   }
   bool supports_dimension(int d) const override { return d >= 1 && d <= 2; }
   bool is_exact() const override { return true; }
+
+ protected:
   // Throws InvalidInput for d > 2. proposals = accepted = number of draws.
-  TruncatedDraws sample(const Gaussian& g, const LinearConstraints& region, int n,
-                        RandomStream& rng, const WarmStart* warm = nullptr) const override;
+  TruncatedDraws sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
+                             RandomStream& rng, const WarmStart* warm) const override;
 
  private:
   Exact2dDraw method_;

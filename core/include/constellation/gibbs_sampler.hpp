@@ -26,8 +26,10 @@ class GibbsSampler : public TruncatedSampler {
   std::string_view name() const override { return "gibbs"; }
   bool supports_dimension(int d) const override { return d >= 1; }
   bool is_exact() const override { return false; }
-  TruncatedDraws sample(const Gaussian& g, const LinearConstraints& region, int n,
-                        RandomStream& rng, const WarmStart* warm = nullptr) const override;
+
+ protected:
+  TruncatedDraws sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
+                             RandomStream& rng, const WarmStart* warm) const override;
 
  private:
   TiltingOptions tilting_;

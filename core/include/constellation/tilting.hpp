@@ -264,11 +264,14 @@ class TiltingSampler : public TruncatedSampler {
   std::string_view name() const override { return "tilting"; }
   bool supports_dimension(int d) const override { return d >= 1; }
   bool is_exact() const override { return true; }
-  TruncatedDraws sample(const Gaussian& g, const LinearConstraints& region, int n,
-                        RandomStream& rng, const WarmStart* warm = nullptr) const override;
-  // The same with an explicit set-up (which must match g and region).
+  // The same as sample() with an explicit set-up (which must match g and region; not checked
+  // again: the walk's bound trials call it once per proposal).
   TruncatedDraws sample_with(const TiltingSetup& setup, const Gaussian& g, int n,
                              RandomStream& rng) const;
+
+ protected:
+  TruncatedDraws sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
+                             RandomStream& rng, const WarmStart* warm) const override;
 
  private:
   TiltingOptions tilting_;

@@ -45,18 +45,29 @@ struct SamplerOptions {
   std::string validate() const;
 };
 
+// The interface of the samplers. Like MassEstimator (estimate / estimate_impl), the public
+// entry point is non-virtual: it makes the checks every sampler needs once, so that no
+// implementation can skip them, and then calls the implementation.
 class TruncatedSampler {
  public:
-  explicit TruncatedSampler(SamplerOptions options) : options_(options) {}
+  // Throws InvalidInput ("sampler options: ...") naming the invalid option.
+  explicit TruncatedSampler(SamplerOptions options);
   virtual ~TruncatedSampler() = default;
   virtual std::string_view name() const = 0;
   virtual bool supports_dimension(int d) const = 0;
   // True if draws are iid from the truncated law (false for MCMC).
   virtual bool is_exact() const = 0;
   // n draws; `warm` may be the set-up stored by the matching mass estimator for this region.
-  virtual TruncatedDraws sample(const Gaussian& g, const LinearConstraints& region, int n,
-                                RandomStream& rng, const WarmStart* warm = nullptr) const = 0;
+  // Throws InvalidInput (prefixed by the sampler's name) when n < 0, the region is malformed,
+  // or its dimension differs from the Gaussian's; then calls sample_impl.
+  TruncatedDraws sample(const Gaussian& g, const LinearConstraints& region, int n,
+                        RandomStream& rng, const WarmStart* warm = nullptr) const;
   const SamplerOptions& options() const { return options_; }
+
+ protected:
+  // The draws, for inputs that passed sample()'s checks.
+  virtual TruncatedDraws sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
+                                     RandomStream& rng, const WarmStart* warm) const = 0;
 
  private:
   SamplerOptions options_;
@@ -66,22 +77,18 @@ std::unique_ptr<TruncatedSampler> make_truncated_sampler(std::string_view name,
                                                          const SamplerOptions& options = {});
 std::vector<std::string> truncated_sampler_names();
 
-// Entry checks shared by the samplers: throws InvalidInput (prefixed by the sampler's name)
-// when n < 0, the region is malformed, or its dimension differs from the Gaussian's.
-void validate_sampler_input(std::string_view sampler, const Gaussian& g,
-                            const LinearConstraints& region, int n);
-
 // "rejection": draw z ~ N(0, I), keep x = μ + L z when l ≤ A x ≤ u; stops with
 // kBudgetExhausted after max_proposals proposals. Exact; cost 1 / mass per draw.
 class RejectionSampler : public TruncatedSampler {
  public:
-  // Throws InvalidInput naming the invalid option.
-  explicit RejectionSampler(SamplerOptions options = {});
+  explicit RejectionSampler(SamplerOptions options = {}) : TruncatedSampler(options) {}
   std::string_view name() const override { return "rejection"; }
   bool supports_dimension(int d) const override { return d >= 1; }
   bool is_exact() const override { return true; }
-  TruncatedDraws sample(const Gaussian& g, const LinearConstraints& region, int n,
-                        RandomStream& rng, const WarmStart* warm = nullptr) const override;
+
+ protected:
+  TruncatedDraws sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
+                             RandomStream& rng, const WarmStart* warm) const override;
 };
 
 }  // namespace constellation
