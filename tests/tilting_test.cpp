@@ -634,3 +634,54 @@ TEST_CASE("the tilting sampler on a far-tail 2-D triangle matches its exact marg
   CHECK(stats::ks_one_sample(coordinate(t.draws, 0), cdf).p_value > kKsP);
   CHECK(stats::ks_one_sample(coordinate(t.draws, 1), cdf).p_value > kKsP);  // symmetric
 }
+
+TEST_CASE("ψ* is a certified bound whatever the solve: no proposal weighs more",
+          "[tilting][sampler]") {
+  // docs/design.md §3.5. With no Newton and no ascent iterations allowed the saddle point is
+  // never solved (kNotConverged): ψ* must then come from the bound's certificate (the majorant's
+  // supremum over y at the unsolved μ, or the untilted bound), never from ψ at the unsolved point.
+  // Regions: P8 (d = 5, m = 9, rows merged) and a 3-D box cut by a sum (m = 4).
+  MatrixXd A3(4, 3);
+  A3 << 1, 0, 0, 0, 1, 0, 0, 0, 1, 1, 1, 1;
+  const LinearConstraints r3{A3, (VectorXd(4) << -1, -1, 0, -kInf).finished(),
+                             (VectorXd(4) << 1, 2, kInf, 1.0).finished()};
+  const Gaussian g3((VectorXd(3) << 0.1, -0.2, 0.3).finished(), equicorrelated(3, 0.3));
+  struct Case {
+    Gaussian g;
+    LinearConstraints region;
+  };
+  const std::vector<Case> cases = {{standard(5), p8(5)}, {g3, r3}};
+  TiltingOptions crippled;
+  crippled.max_newton_iterations = 0;
+  crippled.max_fallback_iterations = 0;
+  int index = 0;
+  for (const Case& c : cases) {
+    CAPTURE(index);
+    const auto solved = prepare_tilting(c.g, c.region);
+    const auto unsolved = prepare_tilting(c.g, c.region, crippled);
+    REQUIRE(unsolved->solve == TiltingSolve::kNotConverged);
+    REQUIRE(solved->solve != TiltingSolve::kNotConverged);
+    // Both bound the mass (the solved set-up's estimate, 20 000 proposals, within 5 s.e.).
+    RandomStream est(7, derive_stream(StreamPurpose::kMassEstimate, index));
+    const MassEstimate m = tilting_estimate(*solved, 20000, est);
+    const double log_low = m.log_probability + std::log1p(-kZ * m.relative_error);
+    CHECK(solved->psi_star >= log_low);
+    CHECK(unsolved->psi_star >= solved->psi_star - 1e-9);
+    for (const auto* s : {solved.get(), unsolved.get()}) {
+      RandomStream rng(8, derive_stream(StreamPurpose::kTruncatedDraw, index));
+      std::vector<double> y(s->pivots);
+      double worst = -kInf;
+      for (int i = 0; i < 20000; ++i)
+        worst = std::max(worst, tilting_proposal(*s, rng, y.data(), false) - s->psi_star);
+      CAPTURE(s->psi_star, worst);
+      CHECK(worst <= 1e-9 * std::max(1.0, std::abs(s->psi_star)));
+    }
+    // The sampler on the unsolved set-up still accepts and reports no violation.
+    TiltingSampler sampler;
+    RandomStream rng(9, derive_stream(StreamPurpose::kTruncatedDraw, 10 + index));
+    const TruncatedDraws t = sampler.sample_with(*unsolved, c.g, 500, rng);
+    CHECK(t.draws.cols() == 500);
+    CHECK(t.bound_violations == 0);
+    ++index;
+  }
+}

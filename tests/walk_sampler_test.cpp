@@ -13,6 +13,7 @@
 #include "constellation/query.hpp"
 #include "constellation/rng.hpp"
 #include "constellation/split_strategy.hpp"
+#include "constellation/tilting.hpp"
 
 using namespace constellation;
 
@@ -429,9 +430,8 @@ TEST_CASE("bound trials draw from π in d = 2, 3, 5 on growing and frozen trees"
     std::int64_t restarts = 0;
     for (const ActionReport& r : reports) restarts += r.counters.restarts;
     CHECK(restarts > 0);
-    // Proposals above their node's bound (a saddle point not solved to the bound): rare; the
-    // law tests above include their (small) effect.
-    CHECK(grow.bound_violations() <= 10);
+    // No proposal above its node's certified bound exp(ψ*) (docs/design.md §3.5).
+    CHECK(grow.bound_violations() == 0);
     // A frozen, partly built tree (2 expansions): the law is π there too.
     ConstellationOptions to = bound_trials(d).tree;
     Constellation frozen(q, to);
@@ -439,6 +439,45 @@ TEST_CASE("bound trials draw from π in d = 2, 3, 5 on growing and frozen trees"
     frozen.freeze();
     WalkSampler fz(std::move(frozen), bound_trials(d));
     check_law_is_pi(q, ref, collect(fz, 20000, 0), 33);
+  }
+}
+
+TEST_CASE("bound trials: no proposal exceeds its node's tilting bound (d = 3, 5)",
+          "[walk][tilting]") {
+  // Every tilting-bound set-up of a refined tree (regions with up to ~15 rows, most of them
+  // merged: the estimator solves no LP) must certify ψ* ≥ sup ψ(·, μ*): proposals from each
+  // node's tilted proposal never weigh more, and the homotopy converges. Before the homotopy
+  // skipped its failing first stages and the bound was certified, 5 of 20 000 proposals of the
+  // bound-trials law case above exceeded their bound (by up to 0.58 in log), all from
+  // unconverged saddle points.
+  for (const BoundCase& c : {BoundCase{{3, 6, 6, 1}, 2, 0.05}, BoundCase{{3, 6, 6, 1}, 5, 0.05},
+                             BoundCase{{3, 8, 8, 1}, 6, 0.02}, BoundCase{{5, 6, 6, 1}, 4, 0.1},
+                             BoundCase{{5, 6, 6, 1}, 7, 0.05}}) {
+    const int d = c.sizes[0];
+    CAPTURE(d, c.seed);
+    const Query q = query_at(net_of(c.sizes, c.seed), policy_d(d), c.mass);
+    Constellation tree(q, bound_trials(d).tree);
+    tree.refine(40);
+    int setups = 0;
+    std::int64_t proposals = 0, above = 0;
+    for (NodeId id = 0; id < tree.size(); ++id) {
+      const auto* s = dynamic_cast<const TiltingSetup*>(tree.node(id).warm.get());
+      if (!s || s->is_empty() || s->pivots < 2) continue;
+      ++setups;
+      CHECK(s->solve != TiltingSolve::kNotConverged);
+      RandomStream rng(c.seed, derive_stream(StreamPurpose::kTruncatedDraw, id));
+      std::vector<double> y(s->pivots);
+      for (int i = 0; i < 2000; ++i, ++proposals)
+        above += tilting_proposal(*s, rng, y.data(), false) >
+                 s->psi_star + 1e-9 * std::max(1.0, std::abs(s->psi_star));
+    }
+    CHECK(setups >= 10);
+    CHECK(above == 0);
+    CAPTURE(setups, proposals);
+    // And the walk's own count over actions on a growing tree.
+    WalkSampler grow(q, bound_trials(d));
+    collect(grow, 3000, 100);
+    CHECK(grow.bound_violations() == 0);
   }
 }
 

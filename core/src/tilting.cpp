@@ -32,6 +32,9 @@ constexpr double kProjectionMargin = 1e-5;
 constexpr double kEmptyRadius = 1e-9;
 // Proposals with a log-weight above ψ* by more than this count as bound violations.
 constexpr double kViolationSlack = 1e-9;
+// Newton iterations of the bound certificate (certified_log_bound); it starts next to the
+// maximiser.
+constexpr int kMajorantIterations = 50;
 
 // ── Truncated-normal moments ───────────────────────────────────────────────────────────────
 
@@ -1009,7 +1012,7 @@ double smoothing_homotopy(const Eigen::VectorXd& y_cold, const Eigen::VectorXd& 
     *mu = mu_cold;
   }
   double tau_final = 0.0;
-  bool all_stages = true, used_ascent = false;
+  bool last_stage = false, used_ascent = false;
   for (double tau = 1e-1; tau >= 0.99e-8; tau *= 0.1) {
     const double tol = std::max(options.tolerance, 1e-15 / tau);
     Eigen::VectorXd y2 = *y, mu2 = *mu;
@@ -1023,50 +1026,160 @@ double smoothing_homotopy(const Eigen::VectorXd& y_cold, const Eigen::VectorXd& 
            mu2.size() == p;
       used_ascent = used_ascent || ok;
     }
-    if (!ok) {
-      all_stages = false;
-      break;
-    }
+    last_stage = ok;
+    // A failed stage is skipped, not fatal: at large τ the smoothed region (its limits lifted by
+    // up to τ log(pieces)) may not contain the start when many rows are merged, while a smaller
+    // τ does (measured: tilting-bound regions of 10–15 rows at d = 3, 5 failed at τ = 0.1).
+    if (!ok) continue;
     *y = y2;
     *mu = mu2;
     tau_final = tau;
   }
-  s->solve = !all_stages   ? TiltingSolve::kNotConverged
+  s->solve = !last_stage   ? TiltingSolve::kNotConverged
              : used_ascent ? TiltingSolve::kFallback
                            : TiltingSolve::kSmoothed;
   return tau_final;
 }
 
-// ψ at the solved point, and after a homotopy the certified bound: ψ ≥ ψ_τ pointwise (the
-// smoothed interval is inside the exact one), and y* maximises ψ_τ(·, μ*); so
-// sup_y ψ(·, μ*) ≤ ψ_τ(y*, μ*) + the largest lift of the limits,
-// Σ_k τ (log n_a α_k + log n_b β_k), evaluated at y* (where the supremum is attained). Sets
-// s->kkt_residual.
-double certified_log_bound(const Eigen::VectorXd& y, const Eigen::VectorXd& mu, double tau_final,
+// A set-up whose ψ majorises s's for every y and μ (docs/design.md §3.5): in each group the
+// lower limits are replaced by one convex combination of them (at most their max, and
+// log(Φ(b) − Φ(a)) decreases in a), the upper limits by one (at least their min), with the
+// log-sum-exp weights of temperature τ at y (the active pieces for τ = 0). Its limits are affine
+// in y, so its ψ is smooth and concave in y, and its domain contains s's.
+TiltingSetup weighted_majorant(const TiltingSetup& s, const Eigen::VectorXd& y, double tau) {
+  const int r = s.pivots;
+  TiltingSetup m;
+  m.pivots = r;
+  m.white_dim = s.white_dim;
+  m.coef = TiltingSetup::RowMatrix::Zero(2 * r, std::max(r, 1));
+  m.lower = Eigen::VectorXd::Constant(2 * r, -kInf);
+  m.upper = Eigen::VectorXd::Constant(2 * r, kInf);
+  m.piece_row.assign(2 * r, -1);
+  m.group_begin.resize(r + 1);
+  for (int k = 0; k < r; ++k) {
+    m.group_begin[k] = 2 * k;
+    double a, b;
+    int ia, ib;
+    active_interval(s, k, y.data(), &a, &b, &ia, &ib);
+    const Eigen::Map<const Eigen::VectorXd> yk(y.data(), k);
+    double sum_a = 0.0, sum_b = 0.0;
+    for (int q = s.group_begin[k]; q < s.group_begin[k + 1]; ++q) {
+      const double shift = k > 0 ? s.coef.row(q).head(k).dot(yk) : 0.0;
+      if (std::isfinite(s.lower[q]) && std::isfinite(a)) {
+        const double w = tau > 0.0 ? std::exp((s.lower[q] - shift - a) / tau) : q == ia;
+        if (w > 0.0) {
+          if (!std::isfinite(m.lower[2 * k])) m.lower[2 * k] = 0.0;
+          m.lower[2 * k] += w * s.lower[q];
+          if (k > 0) m.coef.row(2 * k).head(k) += w * s.coef.row(q).head(k);
+          sum_a += w;
+        }
+      }
+      if (std::isfinite(s.upper[q]) && std::isfinite(b)) {
+        const double w = tau > 0.0 ? std::exp((b - (s.upper[q] - shift)) / tau) : q == ib;
+        if (w > 0.0) {
+          if (!std::isfinite(m.upper[2 * k + 1])) m.upper[2 * k + 1] = 0.0;
+          m.upper[2 * k + 1] += w * s.upper[q];
+          if (k > 0) m.coef.row(2 * k + 1).head(k) += w * s.coef.row(q).head(k);
+          sum_b += w;
+        }
+      }
+    }
+    if (sum_a > 0.0) {
+      m.lower[2 * k] /= sum_a;
+      m.coef.row(2 * k) /= sum_a;
+    }
+    if (sum_b > 0.0) {
+      m.upper[2 * k + 1] /= sum_b;
+      m.coef.row(2 * k + 1) /= sum_b;
+    }
+  }
+  m.group_begin[r] = 2 * r;
+  return m;
+}
+
+// sup_y ψ(y, μ) for fixed μ of a set-up whose ψ is smooth in y (a weighted_majorant): damped
+// Newton ascent on the concave ψ(·, μ) from y, stopped when the Newton decrement
+// λ² = gᵀ(−H)⁻¹g falls to 1e-12 (1 + |ψ|). Then *sup = ψ + λ² (the quadratic model puts the
+// supremum λ²/2 above ψ). False when no maximiser is found (e.g. ψ(·, μ) unbounded above).
+bool maximize_over_y(const TiltingSetup& m, const Eigen::VectorXd& mu, Eigen::VectorXd y,
+                     int max_iterations, double* sup, int* iterations) {
+  const int p = m.pivots - 1;
+  double psi = -kInf, psi2;
+  Eigen::VectorXd F, F2;
+  Eigen::MatrixXd J, J2;
+  if (!tilting_psi_system(m, y, mu, &psi, &F, &J)) return false;
+  for (int it = 0;; ++it) {
+    const Eigen::VectorXd g = F.head(p);
+    const Eigen::MatrixXd negH = -J.topLeftCorner(p, p);
+    Eigen::LLT<Eigen::MatrixXd> llt(negH);
+    if (llt.info() != Eigen::Success) return false;
+    const Eigen::VectorXd dy = llt.solve(g);
+    const double decrement = g.dot(dy);
+    if (!std::isfinite(decrement) || decrement < 0.0) return false;
+    if (decrement <= 1e-12 * (1.0 + std::abs(psi))) {
+      *sup = psi + decrement;
+      return true;
+    }
+    if (it == max_iterations) return false;
+    ++*iterations;
+    bool accepted = false;
+    for (double t = 1.0; t > 1e-12 && !accepted; t *= 0.5) {
+      const Eigen::VectorXd y2 = y + t * dy;
+      if (tilting_psi_system(m, y2, mu, &psi2, &F2, &J2) && psi2 >= psi + 1e-4 * t * decrement) {
+        y = y2;
+        psi = psi2;
+        F.swap(F2);
+        J.swap(J2);
+        accepted = true;
+      }
+    }
+    if (!accepted) return false;
+  }
+}
+
+// The certified bound ψ* ≥ sup_y ψ(y, μ*) over the proposal's support (docs/design.md §3.5),
+// and s->kkt_residual. After Newton on the exact system ψ(y*, μ*) is the supremum: the active
+// pieces' ψ is concave in y, majorises ψ and is stationary at y*. Otherwise (a homotopy, or no
+// convergence) the supremum of a weighted majorant of ψ(·, μ*) (weights at y*, temperature
+// τ_final) certifies it, kept at least ψ_τ(y*, μ*) plus the smoothed limits' lift at y*. If
+// that fails too, the tilt is dropped: with μ = 0 every factor of the weight is a probability,
+// so ψ(y, 0) ≤ log(Φ(b₀) − Φ(a₀)) (the first group's interval, independent of y).
+double certified_log_bound(const Eigen::VectorXd& y, Eigen::VectorXd* mu, double tau_final,
                            TiltingSetup* s) {
   const int r = s->pivots, p = r - 1;
   Eigen::VectorXd F;
   double psi = -kInf;
-  tilting_psi_system(*s, y, mu, &psi, &F, nullptr);
+  tilting_psi_system(*s, y, *mu, &psi, &F, nullptr);
   s->kkt_residual = F.size() ? F.lpNorm<Eigen::Infinity>() : 0.0;
-  if (tau_final <= 0.0) return psi;
-  double psi_tau = -kInf;
-  tilting_psi_system(*s, y, mu, &psi_tau, nullptr, nullptr, tau_final);
-  double lift = 0.0;
-  for (int k = 0; k < r; ++k) {
-    int na = 0, nb = 0;
-    for (int q = s->group_begin[k]; q < s->group_begin[k + 1]; ++q) {
-      na += std::isfinite(s->lower[q]);
-      nb += std::isfinite(s->upper[q]);
+  if (s->solve == TiltingSolve::kNewton) return psi;
+  double bound = psi;
+  if (tau_final > 0.0) {
+    double psi_tau = -kInf;
+    tilting_psi_system(*s, y, *mu, &psi_tau, nullptr, nullptr, tau_final);
+    double lift = 0.0;
+    for (int k = 0; k < r; ++k) {
+      int na = 0, nb = 0;
+      for (int q = s->group_begin[k]; q < s->group_begin[k + 1]; ++q) {
+        na += std::isfinite(s->lower[q]);
+        nb += std::isfinite(s->upper[q]);
+      }
+      double a, b;
+      s->interval(k, y.data(), &a, &b);
+      const double mk = k < p ? (*mu)[k] : 0.0;
+      const TruncatedMoments t = truncated_moments(a - mk, b - mk);
+      lift += tau_final *
+              ((na > 1 ? std::log(na) * t.alpha : 0.0) + (nb > 1 ? std::log(nb) * t.beta : 0.0));
     }
-    double a, b;
-    s->interval(k, y.data(), &a, &b);
-    const double mk = k < p ? mu[k] : 0.0;
-    const TruncatedMoments t = truncated_moments(a - mk, b - mk);
-    lift += tau_final *
-            ((na > 1 ? std::log(na) * t.alpha : 0.0) + (nb > 1 ? std::log(nb) * t.beta : 0.0));
+    bound = std::max(psi, psi_tau + lift);
   }
-  return std::max(psi, psi_tau + lift);
+  double sup = kInf;
+  if (maximize_over_y(weighted_majorant(*s, y, tau_final), *mu, y, kMajorantIterations, &sup,
+                      &s->newton_iterations))
+    return std::max(bound, sup);
+  mu->setZero();
+  double a, b;
+  s->interval(0, y.data(), &a, &b);
+  return log_tn_mass(a, b);
 }
 
 }  // namespace
@@ -1124,7 +1237,7 @@ std::shared_ptr<const TiltingSetup> prepare_tilting(const Gaussian& g,
     s->solve = TiltingSolve::kNewton;
   else
     tau_final = smoothing_homotopy(y_cold, mu_cold, options, s.get(), &y, &mu);
-  const double psi = certified_log_bound(y, mu, tau_final, s.get());
+  const double psi = certified_log_bound(y, &mu, tau_final, s.get());
 
   s->y_star.resize(r);
   s->y_star.head(p) = y;

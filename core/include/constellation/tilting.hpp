@@ -30,14 +30,21 @@
 // saddle on a kink of the merged intervals, where ψ is not differentiable — a homotopy on ψ_τ,
 // whose interval limits are log-sum-exp soft-max/soft-min of the rows' limits (temperature
 // τ = 10⁻¹ … 10⁻⁸; smooth, still convex in μ and concave in y, and ψ_τ ≤ ψ), solves each stage
-// by Newton from the previous one, or else by the reduced concave problem
+// by Newton from the previous one (a stage that fails is skipped: at large τ the lifted limits
+// of many merged rows may exclude the start), or else by the reduced concave problem
 // max_y φ_τ(y), φ_τ(y) = min_μ ψ_τ(y, μ): each inner minimum is a 1-D convex problem (the
 // tilted truncated mean equals y_k) solved by safeguarded Newton, the outer one damped Newton
 // ascent with Armijo backtracking; φ_τ = −∞ outside the region and tends to −∞ at its boundary
 // (a log-barrier), so iterates stay interior, and its maximiser is the saddle point (∇φ = ∇_y ψ
-// at μ(y), by the envelope theorem). Any μ keeps the estimator unbiased; the upper bound is
-// then ψ_τ(y*, μ*) plus the largest lift of the smoothed limits, Σ_k τ(log n_a α_k + log n_b β_k)
-// (exact up to that first-order term, ~1e-7 in log). Iterations of all stages are counted.
+// at μ(y), by the envelope theorem). Any μ keeps the estimator unbiased.
+// The certified bound. After Newton on the exact system, ψ* = ψ(y*, μ*) is sup_y ψ(y, μ*): the
+// active pieces' ψ is concave in y, majorises ψ and is stationary at y*. Otherwise (a homotopy,
+// or no convergence) ψ* is the supremum over y of a majorant of ψ(·, μ*) — each group's limits
+// replaced by one convex combination of its pieces' limits (weights: the soft-max at y*), which
+// is smooth and concave in y — found by Newton ascent with μ* fixed (at least ψ_τ(y*, μ*) plus
+// the smoothed limits' lift at y*); if that ascent fails, μ* = 0, whose weight is a product of
+// probabilities, and ψ* = the log mass of the first group's interval. So every proposal's
+// log-weight is ≤ ψ* (up to rounding) whatever the solve. Iterations of all stages are counted.
 //
 // ── The extension to m > d (and to rank(B) < m): merged-interval tilting ────────────────────
 // Options considered (datasets/cdf-cases/README.md): (a) merged-interval tilting after Genz's
@@ -121,7 +128,8 @@ enum class TiltingSolve {
   kNewton,        // Newton on the full system converged to a point inside the region
   kSmoothed,      // the saddle is on a kink: solved by the smoothing homotopy (Newton stages)
   kFallback,      // as kSmoothed, with the reduced concave ascent in some stage
-  kNotConverged,  // neither converged: μ is the best found (estimates stay unbiased)
+  kNotConverged,  // neither converged: μ is the best found (estimates stay unbiased; ψ* is
+                  // still a certified bound, possibly a loose one)
   kEmpty,         // the region is empty or of measure zero
 };
 std::string_view to_string(TiltingSolve s);
@@ -238,8 +246,7 @@ std::unique_ptr<MassEstimator> make_tilting_estimator(const EstimatorOptions& op
 // The "tilting-bound" estimator: the set-up only, no sampling. log_probability =
 // log_upper_bound = ψ* (error kind kUpperBound; for one group the exact interval mass, kind
 // kRounding). Paired with the tilted proposal (TiltingSampler) it gives N(x)1[x ∈ t]/g(x) ≤
-// exp(ψ*) for every x (docs/design.md §3.5), provided the saddle point was solved (solve ≠
-// kNotConverged; otherwise a proposal may exceed the bound, counted as a bound violation).
+// exp(ψ*) for every x (docs/design.md §3.5): ψ* is certified whatever the solve (see the top).
 class TiltingBoundEstimator : public TiltingEstimator {
  public:
   explicit TiltingBoundEstimator(EstimatorOptions options = {}, TiltingOptions tilting = {})
@@ -256,8 +263,8 @@ std::unique_ptr<MassEstimator> make_tilting_bound_estimator(const EstimatorOptio
 // The "tilting" sampler: exact iid draws by accept–reject with the tilted proposal (accept
 // with probability exp(ψ(Y, μ*) − ψ*)). `warm` may be the set-up of this region (reused) or of
 // a parent (warm start). proposals/accepted count the accept–reject steps; a proposal whose
-// log-weight exceeds ψ* (which would mean the saddle point was not solved) is counted in
-// TruncatedDraws::bound_violations.
+// log-weight exceeds ψ* by more than rounding (which would mean the bound certificate is wrong)
+// is counted in TruncatedDraws::bound_violations.
 class TiltingSampler : public TruncatedSampler {
  public:
   explicit TiltingSampler(SamplerOptions options = {}, TiltingOptions tilting = {});

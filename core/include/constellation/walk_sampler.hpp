@@ -181,8 +181,8 @@ class WalkSampler {
   NodeId last_node() const { return last_node_; }
   // Work summed over every action so far.
   const SampleCounters& totals() const { return totals_; }
-  // bound-trials: proposals whose weight exceeded their node's bound exp(ψ*) (0 unless a
-  // saddle point was not solved; then those draws are not exact).
+  // bound-trials: proposals whose weight exceeded their node's bound exp(ψ*) (0 unless the
+  // bound's certificate is wrong; then those draws are not exact).
   std::int64_t bound_violations() const { return bound_violations_; }
 
  private:
