@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <ctime>
+#include <iostream>
 #include <limits>
 #include <memory>
 #include <string>
@@ -89,7 +90,10 @@ int run(const ProbCliOptions& o) {
     print_json(report);
     return kExitOk;
   }
-  if (o.case_file.empty()) throw InvalidInput("prob: a CASE.json argument is required (or --list)");
+  if (o.case_file.empty()) {
+    std::cerr << "constellation: error: prob: a CASE.json argument is required (or --list)\n";
+    return kExitUsage;
+  }
   if (const std::string why = o.estimator_options.validate(); !why.empty())
     throw InvalidInput("options: " + why);
   const ProbCase pc = load_case(o.case_file);

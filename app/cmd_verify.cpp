@@ -2,10 +2,13 @@
 // [--mutate NAME|list] [--merge DIR ...]`: the statistical verification study (
 // verify/README.md explains how to read a verdict). Exit 0 only when every property holds;
 // 1 when one fails (or, with --mutate, when the mutation is caught).
+#include <fmt/format.h>
+
 #include <omp.h>
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -54,6 +57,12 @@ int run(const VerifyCli& c) {
     std::vector<std::filesystem::path> dirs(c.merge.begin(), c.merge.end());
     s = merge_study(dirs, o);
   } else {
+    // The cases load their networks from <source-dir>/datasets: a wrong folder would turn
+    // every case into an error after minutes of work instead of one message now.
+    std::error_code ec;
+    if (!std::filesystem::is_directory(o.source_dir / "datasets", ec))
+      throw InvalidInput(fmt::format(
+          "--source-dir: '{}' has no datasets/ folder (give the repository's root)", c.source_dir));
     s = run_study(o);
   }
   std::cout << s.text;

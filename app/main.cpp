@@ -22,6 +22,26 @@ json output_envelope(const std::string& command, int schema_version) {
 
 void print_json(const json& j) { std::cout << j.dump(2) << '\n'; }
 
+namespace {
+
+// Every --seed is an unsigned 64-bit integer, and CLI11 converts "-1" to 2^64 - 1 without a
+// word: a negative seed would silently run another seed than the one asked for.
+void reject_negative_seeds(CLI::App& app) {
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) {
+    if (CLI::Option* seed = sub->get_option_no_throw("--seed"))
+      seed->check(CLI::Validator(
+          [](std::string& s) {
+            return s.find('-') != std::string::npos
+                       ? "must be a non-negative integer (got " + s + ")"
+                       : std::string();
+          },
+          "UINT"));
+    reject_negative_seeds(*sub);
+  }
+}
+
+}  // namespace
+
 }  // namespace constellation::app
 
 int main(int argc, char** argv) {
@@ -37,6 +57,17 @@ int main(int argc, char** argv) {
   for (const auto& c : commands) {
     CLI::App* sub = app.add_subcommand(c.name, c.description);
     runners.emplace_back(sub, c.setup(*sub));
+  }
+  app::reject_negative_seeds(app);
+  // CLI11 reports an unknown first word only as "A subcommand is required": name it.
+  if (argc > 1 && argv[1][0] != '-' &&
+      std::none_of(commands.begin(), commands.end(),
+                   [&](const app::Command& c) { return c.name == argv[1]; })) {
+    std::string known;
+    for (const auto& c : commands) known += (known.empty() ? "" : ", ") + c.name;
+    std::cerr << "constellation: error: unknown subcommand '" << argv[1] << "' (known: " << known
+              << ")\n";
+    return kExitUsage;
   }
   try {
     app.parse(argc, argv);

@@ -1,6 +1,7 @@
 #include "constellation/verify/study.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <omp.h>
 #include <unistd.h>
 
@@ -509,12 +510,9 @@ StudySummary merge_study(const std::vector<std::filesystem::path>& dirs, const S
       throw InvalidInput(fmt::format("--merge: {} is not a directory", d.string()));
     for (const auto& e : std::filesystem::recursive_directory_iterator(d)) {
       if (!e.is_regular_file() || e.path().extension() != ".json") continue;
-      json j;
-      try {
-        j = read_json_file(e.path());
-      } catch (const InvalidInput&) {
-        continue;
-      }
+      // Case files are written atomically (write_json_file), so one that does not parse is
+      // damaged: name it rather than merge a study with a case silently missing.
+      json j = read_json_file(e.path());
       if (!j.is_object() || !j.contains("key") || !j.contains("result")) continue;
       const json& k = j["key"];
       if (k.value("tier", "") != to_string(o.tier) || k.value("seed", std::uint64_t{0}) != o.seed ||
@@ -525,6 +523,11 @@ StudySummary merge_study(const std::vector<std::filesystem::path>& dirs, const S
       by_index[it->second] = std::move(j);
     }
   }
+  if (by_index.empty())
+    throw InvalidInput(fmt::format(
+        "--merge: no case file of tier {}, seed {}, mutation {} under {}", to_string(o.tier),
+        o.seed, to_string(o.mutation),
+        fmt::join(std::vector<std::string>(dirs.begin(), dirs.end()), ", ")));
   std::vector<json> files;
   for (auto& [i, j] : by_index) files.push_back(std::move(j));
   StudyOptions merged = o;

@@ -73,6 +73,11 @@ Gaussian Gaussian::from_std(Eigen::VectorXd mean, const Eigen::VectorXd& std,
     if (!(std[i] > 0.0) || !std::isfinite(std[i]))
       throw InvalidInput(
           fmt::format("{}[{}] = {} is not a positive finite number", where, i, std[i]));
+  for (Eigen::Index i = 0; i < std.size(); ++i)
+    if (!std::isfinite(std[i] * std[i]) || std[i] * std[i] == 0.0)
+      throw InvalidInput(fmt::format(
+          "{}[{}] = {}: its square (the variance) is not a positive finite double", where, i,
+          std[i]));
   return Gaussian(std::move(mean), std.array().square().matrix().asDiagonal(), false, where);
 }
 

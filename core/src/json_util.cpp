@@ -11,7 +11,14 @@
 
 namespace constellation {
 
+void check_readable_file(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InvalidInput(fmt::format("{}: is a directory, not a file", path.string()));
+}
+
 json read_json_file(const std::filesystem::path& path) {
+  check_readable_file(path);
   std::ifstream in(path);
   if (!in) throw InvalidInput(fmt::format("{}: cannot open file", path.string()));
   try {
@@ -26,7 +33,13 @@ json read_json_file(const std::filesystem::path& path) {
 }
 
 void write_json_file(const std::filesystem::path& path, const json& j) {
-  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  if (path.has_parent_path()) {
+    std::error_code ec;
+    std::filesystem::create_directories(path.parent_path(), ec);
+    if (ec)
+      throw InvalidInput(fmt::format("{}: cannot create the folder {}: {}", path.string(),
+                                     path.parent_path().string(), ec.message()));
+  }
   std::filesystem::path tmp = path;
   tmp += ".tmp";
   {
@@ -35,7 +48,10 @@ void write_json_file(const std::filesystem::path& path, const json& j) {
     out << j.dump(2) << '\n';
     if (!out) throw InvalidInput(fmt::format("{}: write failed", tmp.string()));
   }
-  std::filesystem::rename(tmp, path);
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec)
+    throw InvalidInput(fmt::format("{}: cannot write file: {}", path.string(), ec.message()));
 }
 
 json json_number(double x) {

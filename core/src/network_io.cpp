@@ -29,7 +29,9 @@ std::string_view trim(std::string_view s) {
 // the physical line number for messages.
 class NnetReader {
  public:
-  explicit NnetReader(const std::filesystem::path& path) : name_(path.string()), in_(path) {
+  explicit NnetReader(const std::filesystem::path& path) : name_(path.string()) {
+    check_readable_file(path);
+    in_.open(path);
     if (!in_) throw InvalidInput(fmt::format("{}: cannot open file", name_));
   }
 
@@ -190,14 +192,20 @@ Network load_nnet(const std::filesystem::path& path) {
   for (int k = 0; k < num_layers; ++k) {
     const int rows = sizes[static_cast<std::size_t>(k) + 1];
     const int cols = sizes[static_cast<std::size_t>(k)];
-    DenseLayer L{Eigen::MatrixXd(rows, cols), Eigen::VectorXd(rows)};
+    // Rows are collected as they are read and the matrix is allocated only once they all are:
+    // a header claiming absurd sizes then fails at the end of the file, not in an allocation.
+    std::vector<double> weights;
     for (int i = 0; i < rows; ++i) {
       const std::vector<double> row = r.next_values(fmt::format("layer {} weights, row {}", k, i),
                                                     static_cast<std::size_t>(cols));
-      for (int j = 0; j < cols; ++j) L.weights(i, j) = row[static_cast<std::size_t>(j)];
+      weights.insert(weights.end(), row.begin(), row.end());
     }
+    std::vector<double> biases;
     for (int i = 0; i < rows; ++i)
-      L.biases[i] = r.next_values(fmt::format("layer {} bias {}", k, i), 1)[0];
+      biases.push_back(r.next_values(fmt::format("layer {} bias {}", k, i), 1)[0]);
+    DenseLayer L{Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
+                                                Eigen::RowMajor>>(weights.data(), rows, cols),
+                 Eigen::Map<const Eigen::VectorXd>(biases.data(), rows)};
     layers.push_back(std::move(L));
   }
   r.expect_end();

@@ -85,4 +85,4 @@ cli_json_test(NAME cli:prob:semidefinite ARGS prob ${_dir}/semidefinite_ok.json 
 
 add_test(NAME cli:prob:no_case COMMAND sh -c "\"$0\" prob 2>&1; echo \"exit=$?\"" ${_cli})
 set_tests_properties(cli:prob:no_case PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
-  "error: prob: a CASE.json argument is required \\(or --list\\).*exit=3")
+  "error: prob: a CASE.json argument is required \\(or --list\\).*exit=2")

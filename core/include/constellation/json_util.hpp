@@ -16,9 +16,12 @@ namespace constellation {
 
 using json = nlohmann::json;
 
+// InvalidInput naming `path` when it is a directory (an ifstream opens one, then fails to read).
+void check_readable_file(const std::filesystem::path& path);
 // Parses a file; InvalidInput names the file and, for syntax errors, the byte offset.
 json read_json_file(const std::filesystem::path& path);
-// Writes `j` (2-space indent, trailing newline) to `path` atomically (temp file + rename).
+// Writes `j` (2-space indent, trailing newline) to `path` atomically (temp file + rename),
+// creating its folder; InvalidInput naming the file when that fails.
 void write_json_file(const std::filesystem::path& path, const json& j);
 
 json json_number(double x);
