@@ -477,13 +477,14 @@ def message(case, proc, tmp):
         out = json.loads(proc.stdout)
         text = ", ".join(f'"{k}": {json.dumps(out.get(k))}' for k in case.checks)
     else:
-        text = proc.stderr.strip().splitlines()[0]
+        text = proc.stderr.strip().splitlines()[0].removeprefix("constellation: error: ")
     return text.replace(str(tmp) + "/", "").replace(str(REPO) + "/", "")
 
 
 def markdown():
     cli = cli_path()
-    rows = ["| class | command | input | exit | message (stderr) or answer (stdout) |",
+    rows = ["| class | command | case (test id) | exit | message after `constellation: error: ` "
+            "(stderr), or the answer (stdout) |",
             "|---|---|---|---|---|"]
     with tempfile.TemporaryDirectory() as d:
         for case in CASES:
