@@ -56,8 +56,11 @@ void require_finite(const Array& a, const std::string& what) {
       index = std::to_string(rest % a.shape(k)) + (index.empty() ? "" : ", ") + index;
       rest /= a.shape(k);
     }
-    throw py::value_error(fmt::format("{}[{}] is {} (every entry must be finite)", what, index,
-                                      std::isnan(p[i]) ? "nan" : (p[i] > 0 ? "inf" : "-inf")));
+    const char* value = std::isnan(p[i]) ? "nan" : (p[i] > 0 ? "inf" : "-inf");
+    if (a.ndim() == 0)  // a scalar: no index to name
+      throw py::value_error(fmt::format("{} is {} (it must be finite)", what, value));
+    throw py::value_error(
+        fmt::format("{}[{}] is {} (every entry must be finite)", what, index, value));
   }
 }
 

@@ -1,6 +1,8 @@
 // prob(): the Gaussian mass P(lower <= x <= upper, A x <= b) for x ~ N(mean, covariance) by a
 // named estimator (mass_estimator.hpp) — the computation of `constellation prob`.
 #include <fmt/format.h>
+
+#include <cmath>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -35,6 +37,9 @@ LinearConstraints region(py::ssize_t d, py::handle A_obj, py::handle b_obj, py::
     const Array bn = as_array(b_obj, "b", {{"m", An.shape(0)}}, /*finite=*/false);
     A = matrix_view(An, 0, An.shape(0), d);
     b = vector_view(bn, 0, bn.shape(0));
+    // b may hold +inf (a row without limit), never NaN: name b, not the row's upper limit.
+    for (Eigen::Index i = 0; i < b.size(); ++i)
+      if (std::isnan(b[i])) throw py::value_error(fmt::format("prob: b[{}] is nan", i));
   }
   // Box limits may be ±inf (no limit) but not NaN.
   auto limits = [&](py::handle obj, const char* what, double none) {

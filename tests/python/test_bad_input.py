@@ -85,7 +85,7 @@ PROB_BAD = [
      r"covariance\[0, 1\] is nan"),
     ("cov-inf", dict(mean=[0, 0], covariance=[[np.inf, 0], [0, 1]]), r"covariance\[0, 0\] is inf"),
     ("A-nan", dict(mean=[0, 0], covariance=I2, A=[[1, np.nan]], b=[0]), r"A\[0, 1\] is nan"),
-    ("b-nan", dict(mean=[0, 0], covariance=I2, A=[[1, 1]], b=[np.nan]), r"b\[0\] is nan"),
+    ("b-nan", dict(mean=[0, 0], covariance=I2, A=[[1, 1]], b=[np.nan]), r"prob: b\[0\] is nan"),
     ("upper-nan", dict(mean=[0, 0], covariance=I2, upper=[0, np.nan]), r"upper\[1\] is nan"),
     ("sizes", dict(mean=[0, 0, 0], covariance=I2), r"covariance: expected a 2-D array of shape "
                                                     r"\(d=3, d=3\)"),
@@ -134,7 +134,7 @@ def censor_args():
 
 def test_censor_bad_input_raises_value_error():
     net, s, m, sd = censor_args()
-    with pytest.raises(ValueError, match=r"limit\[0\] is nan"):
+    with pytest.raises(ValueError, match=r"limit is nan \(it must be finite\)"):
         constellation.censor(net, s, m, sd, math.nan)
     with pytest.raises(ValueError, match=r"batch entry 0: .*covariance.*singular"):
         constellation.censor(net, s, m, np.ones((1, 2, 2)), 0.2)
