@@ -3,7 +3,6 @@
 // verify/README.md explains how to read a verdict). Exit 0 only when every property holds;
 // 1 when one fails (or, with --mutate, when the mutation is caught).
 #include <fmt/format.h>
-
 #include <omp.h>
 #include <unistd.h>
 

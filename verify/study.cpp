@@ -524,10 +524,10 @@ StudySummary merge_study(const std::vector<std::filesystem::path>& dirs, const S
     }
   }
   if (by_index.empty())
-    throw InvalidInput(fmt::format(
-        "--merge: no case file of tier {}, seed {}, mutation {} under {}", to_string(o.tier),
-        o.seed, to_string(o.mutation),
-        fmt::join(std::vector<std::string>(dirs.begin(), dirs.end()), ", ")));
+    throw InvalidInput(
+        fmt::format("--merge: no case file of tier {}, seed {}, mutation {} under {}",
+                    to_string(o.tier), o.seed, to_string(o.mutation),
+                    fmt::join(std::vector<std::string>(dirs.begin(), dirs.end()), ", ")));
   std::vector<json> files;
   for (auto& [i, j] : by_index) files.push_back(std::move(j));
   StudyOptions merged = o;

@@ -75,9 +75,9 @@ Gaussian Gaussian::from_std(Eigen::VectorXd mean, const Eigen::VectorXd& std,
           fmt::format("{}[{}] = {} is not a positive finite number", where, i, std[i]));
   for (Eigen::Index i = 0; i < std.size(); ++i)
     if (!std::isfinite(std[i] * std[i]) || std[i] * std[i] == 0.0)
-      throw InvalidInput(fmt::format(
-          "{}[{}] = {}: its square (the variance) is not a positive finite double", where, i,
-          std[i]));
+      throw InvalidInput(
+          fmt::format("{}[{}] = {}: its square (the variance) is not a positive finite double",
+                      where, i, std[i]));
   return Gaussian(std::move(mean), std.array().square().matrix().asDiagonal(), false, where);
 }
 

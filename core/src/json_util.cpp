@@ -50,8 +50,7 @@ void write_json_file(const std::filesystem::path& path, const json& j) {
   }
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
-  if (ec)
-    throw InvalidInput(fmt::format("{}: cannot write file: {}", path.string(), ec.message()));
+  if (ec) throw InvalidInput(fmt::format("{}: cannot write file: {}", path.string(), ec.message()));
 }
 
 json json_number(double x) {

@@ -203,9 +203,10 @@ Network load_nnet(const std::filesystem::path& path) {
     std::vector<double> biases;
     for (int i = 0; i < rows; ++i)
       biases.push_back(r.next_values(fmt::format("layer {} bias {}", k, i), 1)[0]);
-    DenseLayer L{Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
-                                                Eigen::RowMajor>>(weights.data(), rows, cols),
-                 Eigen::Map<const Eigen::VectorXd>(biases.data(), rows)};
+    DenseLayer L{
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            weights.data(), rows, cols),
+        Eigen::Map<const Eigen::VectorXd>(biases.data(), rows)};
     layers.push_back(std::move(L));
   }
   r.expect_end();

@@ -1,12 +1,11 @@
 // prob(): the Gaussian mass P(lower <= x <= upper, A x <= b) for x ~ N(mean, covariance) by a
 // named estimator (mass_estimator.hpp) — the computation of `constellation prob`.
 #include <fmt/format.h>
-
-#include <cmath>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <limits>
 #include <string>
 
