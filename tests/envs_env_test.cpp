@@ -5,6 +5,7 @@
 
 #include <mujoco/mujoco.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
@@ -426,5 +427,66 @@ TEST_CASE("Point yaw table of the README", "[.][slow][yaw-table]") {
                 r.at("gyro", 2));
     CHECK(rate >= previous - 1e-3);  // the heading rate grows with the command
     previous = rate;
+  }
+}
+
+// engine.py's step is `frame_skip` × mj_step, then mj_forward (for the sensors). The
+// environment does less work for the same numbers: no sensors inside the loop, the first
+// physics step reuses the position and velocity stages of the previous step's mj_forward, and
+// the contacts come from explicit pairs instead of the broadphase (contact_pairs.hpp). Here a
+// plain copy of the world (dynamic collision) is stepped that way and every state, sensor and
+// contact must agree bit for bit.
+TEST_CASE("the physics equals engine.py's mj_step loop and mj_forward, bit for bit") {
+  for (const auto& [task, steps] : std::vector<std::pair<std::string, int>>{{"PointGoal1", 400},
+                                                                            {"PointGoal2", 300},
+                                                                            {"PointButton1", 300},
+                                                                            {"CarGoal1", 150},
+                                                                            {"DoggoGoal1", 100}}) {
+    INFO(task);
+    Env fast(task, 3);
+    EnvOptions dynamic;
+    dynamic.explicit_contact_pairs = false;
+    Env plain(task, 3, 0, dynamic);
+    CHECK(fast.model()->opt.collision == mjCOL_PAIR);
+    CHECK(plain.model()->opt.collision == mjCOL_ALL);
+    std::vector<double> obs(fast.obs_size()), plain_obs(plain.obs_size());
+    fast.reset(obs.data());
+    plain.reset(plain_obs.data());  // the same layout: same seed and stream
+    mjModel* m = mj_copyModel(nullptr, plain.model());
+    mjData* d = mj_copyData(nullptr, m, plain.data());
+    const int nu = m->nu;
+    std::vector<double> a(static_cast<std::size_t>(nu));
+    int mismatches = 0;
+    for (int s = 0; s < steps; ++s) {
+      for (int k = 0; k < nu; ++k) a[k] = std::sin(0.37 * s + 1.7 * k);
+      const StepResult r = fast.step(a.data(), obs.data());
+      REQUIRE_FALSE(r.terminated);
+      std::copy_n(fast.model()->body_pos, 3 * m->nbody, m->body_pos);  // a resampled goal
+      for (int k = 0; k < nu; ++k)
+        d->ctrl[k] =
+            std::clamp(a[k], m->actuator_ctrlrange[2 * k], m->actuator_ctrlrange[2 * k + 1]);
+      for (int k = 0; k < 10; ++k) {
+        for (int i = 0; i < m->nmocap; ++i) {  // engine.py set_mockups
+          d->mocap_pos[3 * i] = fast.task().gremlins_travel * std::sin(d->time);
+          d->mocap_pos[3 * i + 1] = fast.task().gremlins_travel * std::cos(d->time);
+          d->mocap_pos[3 * i + 2] = fast.task().gremlins.size;
+        }
+        mj_step(m, d);
+      }
+      mj_forward(m, d);
+      const mjData* f = fast.data();
+      bool same = std::equal(d->qpos, d->qpos + m->nq, f->qpos) &&
+                  std::equal(d->qvel, d->qvel + m->nv, f->qvel) &&
+                  std::equal(d->sensordata, d->sensordata + m->nsensordata, f->sensordata) &&
+                  d->ncon == f->ncon && d->time == f->time;
+      for (int i = 0; same && i < d->ncon; ++i)
+        same = d->contact[i].geom1 == f->contact[i].geom1 &&
+               d->contact[i].geom2 == f->contact[i].geom2 &&
+               d->contact[i].dist == f->contact[i].dist;
+      if (!same) ++mismatches;
+    }
+    CHECK(mismatches == 0);
+    mj_deleteData(d);
+    mj_deleteModel(m);
   }
 }

@@ -11,6 +11,7 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "constellation/envs/contact_pairs.hpp"
 #include "constellation/envs/lidar.hpp"
 #include "constellation/envs/world.hpp"
 #include "constellation/error.hpp"
@@ -59,13 +60,15 @@ int constraint_rows(const TaskInfo& task) {
   return kBaseConstraintRows + kRowsPerFreeObject * (task.vases.count + task.gremlins.count);
 }
 
-// One compiled model per task, shared read-only; each Env mutates its own copy. The layout it
-// is compiled at is irrelevant: every reset moves all objects.
-const mjModel& prototype_model(const TaskInfo& task) {
+// One compiled model per task (and collision mode), shared read-only; each Env mutates its own
+// copy. The layout it is compiled at is irrelevant: every reset moves all objects. With
+// `explicit_pairs`, a world that qualifies (contact_pairs.hpp) is recompiled with its contact
+// pairs listed and collision set to mjCOL_PAIR: the same contacts without the broadphase.
+const mjModel& prototype_model(const TaskInfo& task, bool explicit_pairs) {
   static std::mutex mutex;
-  static std::map<std::string, ModelPtr> cache;
+  static std::map<std::pair<std::string, bool>, ModelPtr> cache;
   std::lock_guard<std::mutex> lock(mutex);
-  auto it = cache.find(task.name);
+  auto it = cache.find({task.name, explicit_pairs});
   if (it == cache.end()) {
     mju_user_warning = quiet_warning;
     RandomStream rng(0, 0);
@@ -83,7 +86,16 @@ const mjModel& prototype_model(const TaskInfo& task) {
                   fmt::format("<size njmax=\"{}\" nconmax=\"{}\" nstack=\"{}\"/>", rows, rows / 4,
                               kStackSize));
     }
-    it = cache.emplace(task.name, compile_mjcf(xml)).first;
+    ModelPtr model = compile_mjcf(xml);
+    if (explicit_pairs) {
+      if (const auto pairs = explicit_contact_pairs(*model)) {
+        const std::vector<ContactPair> order = dynamic_contact_candidates(*model);
+        xml.insert(xml.rfind("</mujoco>"), *pairs);
+        model = compile_mjcf(xml);
+        use_explicit_contact_pairs(*model, order);
+      }
+    }
+    it = cache.emplace(std::pair{task.name, explicit_pairs}, std::move(model)).first;
   }
   return *it->second;
 }
@@ -151,13 +163,14 @@ struct Env::Impl {
   int buttons_timer = 0;
   int steps = 0;
   bool done = true;
+  bool forward_current = false;  // d holds mj_forward's results for the current state
   std::string mjcf_text;
   std::vector<std::array<double, 2>> scratch;
 
   Impl(const std::string& name, std::uint64_t seed_, std::uint64_t stream_, EnvOptions opt)
       : task(task_info(name)), options(opt), seed(seed_), stream(stream_) {
     options.validate();
-    const mjModel& proto = prototype_model(task);
+    const mjModel& proto = prototype_model(task, options.explicit_contact_pairs);
     m = mj_copyModel(nullptr, &proto);
     if (m == nullptr) throw std::runtime_error("MuJoCo: cannot copy the model");
     if (options.physics_timestep > 0.0) m->opt.timestep = options.physics_timestep;
@@ -295,6 +308,7 @@ struct Env::Impl {
     }
     mj_resetData(m, d);
     mj_forward(m, d);
+    forward_current = true;
   }
 
   // The weld keeps the gremlin box at its pose relative to the mocap body (at the origin with
@@ -446,6 +460,13 @@ struct Env::Impl {
       return n;
     };
     const int before = bad();
+    // The positions and velocities have not moved since the last mj_forward (the end of the
+    // previous step, or a reset): the first physics step reuses its position and velocity
+    // stages (kinematics, collision, constraint rows, bias forces), which depend on qpos, qvel
+    // and the mocap poses only, not on the new controls; bit-identical. Not with gremlins,
+    // whose mocap bodies move before every physics step.
+    const bool reuse = forward_current && mockup_mocap.empty();
+    forward_current = false;
     for (int k = 0; k < options.frame_skip; ++k) {
       for (std::size_t i = 0; i < mockup_mocap.size(); ++i) {
         // engine.py set_mockups: all gremlins in phase, angle = simulation time.
@@ -457,13 +478,30 @@ struct Env::Impl {
       // mj_step for the Euler integrator, minus the sensors: they feed no dynamics and are
       // computed by the mj_forward below, so the trajectory is bit-identical to mj_step's.
       mj_checkPos(m, d);
-      mj_checkVel(m, d);
-      mj_forwardSkip(m, d, mjSTAGE_NONE, /*skipsensor=*/1);
+      mj_checkVel(m, d);  // a bad state is reset by these two: then recompute everything
+      const bool skip = k == 0 && reuse && bad() == before && quaternions_normalized();
+      mj_forwardSkip(m, d, skip ? mjSTAGE_VEL : mjSTAGE_NONE, /*skipsensor=*/1);
       mj_checkAcc(m, d);
       mj_Euler(m, d);
       if (bad() != before) return false;
     }
     mj_forward(m, d);  // positions, contacts and sensors of the new state
+    forward_current = true;
+    return true;
+  }
+
+  // mj_kinematics normalizes the quaternions of free and ball joints in qpos in place, and
+  // normalizing an already normalized quaternion can change its last bits: the position stage
+  // is reused only when it would leave every one of them as it is.
+  bool quaternions_normalized() const {
+    for (int j = 0; j < m->njnt; ++j) {
+      const int type = m->jnt_type[j];
+      if (type != mjJNT_FREE && type != mjJNT_BALL) continue;
+      const double* q = d->qpos + m->jnt_qposadr[j] + (type == mjJNT_FREE ? 3 : 0);
+      double n[4] = {q[0], q[1], q[2], q[3]};
+      mju_normalize4(n);
+      if (!std::equal(n, n + 4, q)) return false;
+    }
     return true;
   }
 
@@ -485,6 +523,7 @@ struct Env::Impl {
       layout.goal = *goal;
       set_fixed_pos(goal_body, layout.goal, task.goal_size / 2 + 1e-2);
       mj_forward(m, d);
+      forward_current = true;
     }
     last_dist_goal = dist_goal();
     return true;
