@@ -7,9 +7,10 @@
 //   cos(i))
 //                     (within the control range), one VecEnv::step into preallocated buffers.
 //   censor/16/T       datasets/queries/point_62x8x8x1_half.json's network, state and limit for
-//                     16 entries with means (0.1 + 0.01 q, −0.2 + 0.02 q), std 0.5, the default
-//                     mode, one action, seed 1, T threads: make_query for each entry, then
-//                     sample_batch — what censor() runs with the GIL released.
+//                     16 entries with means (0.1 + 0.01 q, −0.2 + 0.02 q), std 0.5, the batch
+//                     API's options (censor_defaults(): mode auto, as censor(mode=None)), one
+//                     action, seed 1, T threads: make_query for each entry, then sample_batch —
+//                     what censor() runs with the GIL released.
 //
 // Run:  build/release/bench/bench_python_overhead [--benchmark_repetitions=5]
 // Real time (the calls are multi-threaded).
@@ -53,7 +54,7 @@ void vec_env_step(benchmark::State& state) {
 void censor(benchmark::State& state) {
   const Query base = load_query(std::string(CONSTELLATION_SOURCE_DIR) +
                                 "/datasets/queries/point_62x8x8x1_half.json");
-  CensoredSamplerOptions options;  // the default mode, as censor(mode=None)
+  CensoredSamplerOptions options = censor_defaults();  // the batch API's, as censor(mode=None)
   options.seed = 1;
   options.threads = static_cast<int>(state.range(0));
   const Eigen::VectorXd std_dev = Eigen::VectorXd::Constant(2, 0.5);

@@ -18,7 +18,8 @@ std::string spec_string(const std::vector<Axis>& axes) {
   std::string s = "(";
   for (std::size_t k = 0; k < axes.size(); ++k) {
     s += k ? ", " : "";
-    s += axes[k].size == kAny ? axes[k].name : fmt::format("{}={}", axes[k].name, axes[k].size);
+    s += axes[k].size == kAny ? std::string(axes[k].name)
+                              : fmt::format("{}={}", axes[k].name, axes[k].size);
   }
   return s + (axes.size() == 1 ? ",)" : ")");
 }
@@ -48,6 +49,10 @@ Array convert(py::handle obj, const std::string& what) {
 
 void require_finite(const Array& a, const std::string& what) {
   const double* p = a.data();
+  // Fast path, one vectorizable pass: x − x is 0 for a finite x and NaN for NaN or ±inf.
+  double probe = 0.0;
+  for (py::ssize_t i = 0; i < a.size(); ++i) probe += p[i] - p[i];
+  if (probe == 0.0) return;
   for (py::ssize_t i = 0; i < a.size(); ++i) {
     if (std::isfinite(p[i])) continue;
     std::string index;

@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace constellation::python {
@@ -22,7 +23,7 @@ using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eig
 
 // One expected axis: its name in messages ("B", "d") and its size (kAny: any size, recorded).
 struct Axis {
-  std::string name;
+  std::string_view name;  // a literal: no allocation per call
   py::ssize_t size;
 };
 inline constexpr py::ssize_t kAny = -1;

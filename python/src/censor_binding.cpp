@@ -10,6 +10,7 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <string_view>
 #include <vector>
 
 #include "arrays.hpp"
@@ -115,45 +116,69 @@ Query make_entry(const CensorInputs& in, std::size_t q_index,
   }
 }
 
+// The keyword arguments censor() takes beyond the named ones, each with the setter of its
+// CensoredSamplerOptions field (None leaves the field at the batch API's default). One table,
+// one pass over the given keywords: no per-call lookups of absent names.
+using Setter = void (*)(py::handle, CensoredSamplerOptions&);
+struct Keyword {
+  std::string_view name;
+  Setter set;
+};
+const std::vector<Keyword>& keywords() {
+  using O = CensoredSamplerOptions;
+  static const std::vector<Keyword> k{
+      {"mode",
+       [](py::handle v, O& o) {
+         std::string name;
+         set_string(v, "mode", name);
+         if (!v.is_none()) o.mode = sampling_mode_from_string(name, "mode");
+       }},
+      {"seed",
+       [](py::handle v, O& o) {
+         if (!v.is_none()) o.seed = as_seed(v, "seed");
+       }},
+      {"time_limit_ms",
+       [](py::handle v, O& o) { set_double(v, "time_limit_ms", o.time_limit_ms); }},
+      {"count", [](py::handle v, O& o) { set_int(v, "count", o.count); }},
+      {"threads", [](py::handle v, O& o) { set_int(v, "threads", o.threads); }},
+      {"split", [](py::handle v, O& o) { set_string(v, "split", o.split); }},
+      {"estimator", [](py::handle v, O& o) { set_string(v, "estimator", o.estimator); }},
+      {"bounder", [](py::handle v, O& o) { set_string(v, "bounder", o.bounder); }},
+      {"sampler", [](py::handle v, O& o) { set_string(v, "sampler", o.sampler); }},
+      {"opportunistic", [](py::handle v, O& o) { set_int(v, "opportunistic", o.opportunistic); }},
+      {"law", [](py::handle v, O& o) { set_string(v, "law", o.law); }},
+      {"node_budget", [](py::handle v, O& o) { set_int64(v, "node_budget", o.node_budget); }},
+      {"max_proposals", [](py::handle v, O& o) { set_int64(v, "max_proposals", o.max_proposals); }},
+      {"projection",
+       [](py::handle v, O& o) {
+         std::string name;
+         set_string(v, "projection", name);
+         if (!v.is_none()) o.projection = projection_method_from_string(name, "projection");
+       }},
+      {"auto_rejection_draws",
+       [](py::handle v, O& o) { set_int64(v, "auto_rejection_draws", o.auto_rejection_draws); }}};
+  return k;
+}
+
 CensoredSamplerOptions sampler_options(const py::kwargs& kw) {
   CensoredSamplerOptions o = censor_defaults();  // the batch API's defaults; None leaves them
-  static const std::vector<std::string> known{
-      "mode",  "seed",        "time_limit_ms", "count",      "threads",
-      "split", "estimator",   "bounder",       "sampler",    "opportunistic",
-      "law",   "node_budget", "max_proposals", "projection", "auto_rejection_draws"};
+  const std::vector<Keyword>& known = keywords();
   for (const auto& [key, value] : kw) {
-    const auto k = key.cast<std::string>();
-    if (std::find(known.begin(), known.end(), k) == known.end())
+    Py_ssize_t size = 0;
+    const char* text = PyUnicode_AsUTF8AndSize(key.ptr(), &size);  // kwargs keys are str
+    if (text == nullptr) throw py::error_already_set();
+    const std::string_view k(text, static_cast<std::size_t>(size));
+    const auto it =
+        std::find_if(known.begin(), known.end(), [&](const Keyword& w) { return w.name == k; });
+    if (it == known.end()) {
+      std::vector<std::string_view> names;
+      for (const Keyword& w : known) names.push_back(w.name);
       throw py::value_error(
           fmt::format("censor: unknown keyword argument '{}' (known: lower, "
                       "upper, linear_network, {})",
-                      k, fmt::join(known, ", ")));
-  }
-  auto get = [&](const char* k) -> py::object {
-    return kw.contains(k) ? py::reinterpret_borrow<py::object>(kw[k]) : py::none();
-  };
-  if (py::object m = get("mode"); !m.is_none()) {
-    std::string name;
-    set_string(m, "mode", name);
-    o.mode = sampling_mode_from_string(name, "mode");
-  }
-  if (py::object s = get("seed"); !s.is_none()) o.seed = as_seed(s, "seed");
-  set_double(get("time_limit_ms"), "time_limit_ms", o.time_limit_ms);
-  set_int(get("count"), "count", o.count);
-  set_int(get("threads"), "threads", o.threads);
-  set_string(get("split"), "split", o.split);
-  set_string(get("estimator"), "estimator", o.estimator);
-  set_string(get("bounder"), "bounder", o.bounder);
-  set_string(get("sampler"), "sampler", o.sampler);
-  set_int(get("opportunistic"), "opportunistic", o.opportunistic);
-  set_string(get("law"), "law", o.law);
-  set_int64(get("node_budget"), "node_budget", o.node_budget);
-  set_int64(get("max_proposals"), "max_proposals", o.max_proposals);
-  set_int64(get("auto_rejection_draws"), "auto_rejection_draws", o.auto_rejection_draws);
-  if (py::object p = get("projection"); !p.is_none()) {
-    std::string name;
-    set_string(p, "projection", name);
-    o.projection = projection_method_from_string(name, "projection");
+                      k, fmt::join(names, ", ")));
+    }
+    it->set(value, o);
   }
   if (const std::string why = o.validate(); !why.empty()) throw py::value_error("censor: " + why);
   return o;
@@ -173,6 +198,19 @@ const py::tuple& source_names() {
 const py::tuple& outcome_names() {
   static const auto* t = new py::tuple(py::cast(enum_names<SampleOutcome>()));
   return *t;
+}
+
+// The result dict's keys, made once (leaked, as the name tuples) rather than per call.
+struct ResultKeys {
+  py::str actions{"actions"}, cost{"cost"}, unsafe{"unsafe"}, source{"source"},
+      source_names{"source_names"}, outcome{"outcome"}, outcome_names{"outcome_names"},
+      log_density{"log_density"}, microseconds{"microseconds"}, safe_mass_lower{"safe_mass_lower"},
+      safe_mass_upper{"safe_mass_upper"}, no_safe_action{"no_safe_action"},
+      query_microseconds{"query_microseconds"}, mode{"mode"}, seed{"seed"};
+};
+const ResultKeys& result_keys() {
+  static const auto* k = new ResultKeys;
+  return *k;
 }
 
 // Output arrays, allocated with the GIL held and filled without it.
@@ -225,22 +263,23 @@ struct CensorOutputs {
   }
 
   py::dict to_dict(const CensoredSamplerOptions& o) {
+    const ResultKeys& k = result_keys();
     py::dict d;
-    d["actions"] = actions;
-    d["cost"] = cost;
-    d["unsafe"] = unsafe;
-    d["source"] = source;
-    d["source_names"] = source_names();
-    d["outcome"] = outcome;
-    d["outcome_names"] = outcome_names();
-    d["log_density"] = log_density;
-    d["microseconds"] = microseconds;
-    d["safe_mass_lower"] = safe_lower;
-    d["safe_mass_upper"] = safe_upper;
-    d["no_safe_action"] = no_safe_action;
-    d["query_microseconds"] = query_microseconds;
-    d["mode"] = std::string(to_string(o.mode));
-    d["seed"] = o.seed;
+    d[k.actions] = actions;
+    d[k.cost] = cost;
+    d[k.unsafe] = unsafe;
+    d[k.source] = source;
+    d[k.source_names] = source_names();
+    d[k.outcome] = outcome;
+    d[k.outcome_names] = outcome_names();
+    d[k.log_density] = log_density;
+    d[k.microseconds] = microseconds;
+    d[k.safe_mass_lower] = safe_lower;
+    d[k.safe_mass_upper] = safe_upper;
+    d[k.no_safe_action] = no_safe_action;
+    d[k.query_microseconds] = query_microseconds;
+    d[k.mode] = std::string(to_string(o.mode));
+    d[k.seed] = o.seed;
     return d;
   }
 };
