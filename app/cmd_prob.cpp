@@ -3,7 +3,10 @@
 // "covariance", and the region as "A", "b" (A x ≤ b) and/or a box "lower", "upper" (null =
 // ±infinity); other fields (name, reference, source) are ignored. `--list` prints the
 // registered estimators. The default estimator is exact-1d for d = 1, exact-2d for d = 2, genz
-// otherwise, and mc for a semidefinite covariance (the only one that accepts it).
+// otherwise, and mc for a semidefinite covariance. Every output says whether its error bar holds
+// ("reliability": "ok" | "unreliable", with "reliability_reason"); when the default's does not,
+// tilting's estimate is reported instead, with "fallback_from" and "fallback_from_estimate"
+// (estimate_probability in mass_estimator.hpp).
 #include <fmt/format.h>
 
 #include <chrono>
@@ -94,14 +97,14 @@ int run(const ProbCliOptions& o) {
     throw InvalidInput("options: " + why);
   const ProbCase pc = load_case(o.case_file);
   const int d = pc.gaussian.dim();
-  const std::string name = !o.estimator.empty()          ? o.estimator
-                           : pc.gaussian.is_degenerate() ? std::string("mc")
-                                                         : default_mass_estimator(d);
-  const auto estimator = make_mass_estimator(name, o.estimator_options);
+  if (!o.estimator.empty()) make_mass_estimator(o.estimator, o.estimator_options);  // name check
   RandomStream rng(o.seed, derive_stream(StreamPurpose::kMassEstimate));
   const auto t0 = std::chrono::steady_clock::now();
   const std::clock_t c0 = std::clock();
-  const MassEstimate e = estimator->estimate(pc.gaussian, pc.region, rng);
+  const ProbEstimate pe =
+      estimate_probability(pc.gaussian, pc.region, o.estimator, o.estimator_options, rng);
+  const MassEstimate& e = pe.estimate;
+  const std::string& name = pe.estimator;
   const double cpu_seconds = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -122,6 +125,20 @@ int run(const ProbCliOptions& o) {
   report["samples"] = e.samples;
   report["iterations"] = e.iterations;
   if (!e.path.empty()) report["path"] = std::string(e.path);
+  report["reliability"] = std::string(to_string(e.reliability));
+  report["reliability_reason"] = std::string(e.reliability_reason);
+  if (!pe.fallback_from.empty()) {
+    const MassEstimate& r = pe.replaced;
+    report["fallback_from"] = pe.fallback_from;
+    report["fallback_from_estimate"] = {{"probability", json_number(r.probability)},
+                                        {"log_probability", json_number(r.log_probability)},
+                                        {"error", json_number(r.error)},
+                                        {"error_kind", std::string(to_string(r.error_kind))},
+                                        {"relative_error", json_number(r.relative_error)},
+                                        {"samples", r.samples},
+                                        {"reliability", std::string(to_string(r.reliability))},
+                                        {"reliability_reason", std::string(r.reliability_reason)}};
+  }
   report["time_seconds"] = seconds;     // wall clock of the estimate alone
   report["cpu_seconds"] = cpu_seconds;  // process CPU time of the estimate (robust to load)
   const EstimatorOptions& eo = o.estimator_options;

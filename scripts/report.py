@@ -885,6 +885,34 @@ def section_estimators(R, suites, ext_dir):
                   + ("; …" if len(e.errors) > 5 else ""))
             R.add()
     section_external(R, ext_dir)
+    section_genz_convergence(R, ext_dir)
+
+
+def section_genz_convergence(R, ext_dir):
+    """Error against point count of genz on the reference cases (scripts/genz_convergence)."""
+    R.add("### genz: convergence against point count")
+    R.add()
+    found = False
+    for path in sorted(glob.glob(os.path.join(ext_dir, "genz_convergence*.json"))):
+        doc = load_json(path)
+        if not doc or "slopes" not in doc:
+            continue
+        found = True
+        csv_path = os.path.splitext(path)[0] + ".csv"
+        label = doc.get("label", "genz")
+        R.add(f"Variant `{label}` ({doc.get('repeats')} seeds per point, "
+              f"{doc.get('randomizations')} shifts; `{os.path.relpath(csv_path, ROOT)}`, figure "
+              f"`{os.path.relpath(os.path.splitext(path)[0] + '.png', ROOT)}`): least-squares slope "
+              f"of log RMSE (against the exact reference, over seeds) on log N; plain Monte Carlo "
+              f"is −0.5.")
+        R.add()
+        R.add(table(["case", "d", "m", "slope"],
+                    [[k, v["d"], v["m"], f"{v['slope']:.2f}"] for k, v in doc["slopes"].items()]))
+        R.add()
+    if not found:
+        R.add("reports/estimators/genz_convergence.json is missing (scripts/genz_convergence "
+              "did not run).")
+        R.add()
 
 
 def section_external(R, ext_dir):
@@ -935,9 +963,10 @@ def section_external(R, ext_dir):
                          + [fmt_num(r.get(f"{p}_probability"), 10) for p in peers]
                          + [f"{r['genz_cpu_seconds'] * 1e3:.3g}"]
                          + [f"{(r.get(f'{p}_cpu_seconds') or float('nan')) * 1e3:.3g}" for p in peers]
-                         + [f"{r.get('speed_ratio_cpu', float('nan')):.3g}"])
+                         + [f"{r.get('speed_ratio_cpu', float('nan')):.3g}",
+                            r.get("genz_reliability", "not recorded")])
         R.add(table(["case", "d", "m", "abseps", "reference", "genz"] + peers + ["genz ms"]
-                    + [f"{p} ms" for p in peers] + ["ratio"], trows))
+                    + [f"{p} ms" for p in peers] + ["ratio", "genz reliability"], trows))
         R.add()
         if "median_speed_ratio_cpu" in doc:
             R.headline.append(f"genz vs R mvtnorm on m > d polytopes at equal requested error: "

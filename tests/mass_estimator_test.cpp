@@ -89,6 +89,40 @@ std::pair<Case, double> moderate_case(int d, int m, std::uint64_t seed) {
   }
 }
 
+// A file of datasets/cdf-cases as a Gaussian and one region (box rows after the A rows).
+struct DatasetCase {
+  Gaussian g;
+  LinearConstraints region;
+  double reference = 0.0, reference_abs_error = 0.0;
+};
+
+DatasetCase load_dataset_case(const std::filesystem::path& path) {
+  const std::string where = path.filename().string();
+  const json j = read_json_file(path);
+  const Eigen::VectorXd mean = vector_from_json(j.at("mean"), where);
+  const Gaussian g(mean, matrix_from_json(j.at("covariance"), where));
+  const int d = g.dim();
+  LinearConstraints c;
+  const Eigen::MatrixXd A =
+      j.contains("A") ? matrix_from_json(j["A"], where, d) : Eigen::MatrixXd(0, d);
+  const Eigen::VectorXd lo = j.contains("lower")
+                                 ? vector_from_json_with_nulls(j["lower"], where, -kInf)
+                                 : Eigen::VectorXd::Constant(d, -kInf);
+  const Eigen::VectorXd hi = j.contains("upper")
+                                 ? vector_from_json_with_nulls(j["upper"], where, kInf)
+                                 : Eigen::VectorXd::Constant(d, kInf);
+  c.A = Eigen::MatrixXd::Zero(A.rows() + d, d);
+  c.A.topRows(A.rows()) = A;
+  c.A.bottomRows(d) = Eigen::MatrixXd::Identity(d, d);
+  c.lower.resize(A.rows() + d);
+  c.upper.resize(A.rows() + d);
+  c.lower.head(A.rows()).setConstant(-kInf);
+  if (A.rows() > 0) c.upper.head(A.rows()) = vector_from_json(j["b"], where);
+  c.lower.tail(d) = lo;
+  c.upper.tail(d) = hi;
+  return {g, c, j.at("reference").get<double>(), j.at("reference_abs_error").get<double>()};
+}
+
 }  // namespace
 
 TEST_CASE("factory: names, descriptions, defaults, unknown names", "[mass_estimator]") {
@@ -174,35 +208,17 @@ TEST_CASE("dataset cases: every estimator against datasets/cdf-cases", "[mass_es
   // exact methods (rounding), 5σ for mc and genz ((5/3)·error for a 3σ error).
   const std::filesystem::path dir =
       std::filesystem::path(CONSTELLATION_SOURCE_DIR) / "datasets/cdf-cases";
-  int files = 0;
+  int files = 0, estimates = 0, unreliable = 0;
   for (const auto& entry : std::filesystem::directory_iterator(dir)) {
     if (entry.path().extension() != ".json") continue;
     ++files;
     const std::string where = entry.path().filename().string();
-    const json j = read_json_file(entry.path());
-    const Eigen::VectorXd mean = vector_from_json(j.at("mean"), where);
-    const Gaussian g(mean, matrix_from_json(j.at("covariance"), where));
+    const DatasetCase dc = load_dataset_case(entry.path());
+    const Gaussian& g = dc.g;
+    const LinearConstraints& c = dc.region;
     const int d = g.dim();
-    LinearConstraints c;
-    const Eigen::MatrixXd A =
-        j.contains("A") ? matrix_from_json(j["A"], where, d) : Eigen::MatrixXd(0, d);
-    const Eigen::VectorXd lo = j.contains("lower")
-                                   ? vector_from_json_with_nulls(j["lower"], where, -kInf)
-                                   : Eigen::VectorXd::Constant(d, -kInf);
-    const Eigen::VectorXd hi = j.contains("upper")
-                                   ? vector_from_json_with_nulls(j["upper"], where, kInf)
-                                   : Eigen::VectorXd::Constant(d, kInf);
-    c.A = Eigen::MatrixXd::Zero(A.rows() + d, d);
-    c.A.topRows(A.rows()) = A;
-    c.A.bottomRows(d) = Eigen::MatrixXd::Identity(d, d);
-    c.lower.resize(A.rows() + d);
-    c.upper.resize(A.rows() + d);
-    c.lower.head(A.rows()).setConstant(-kInf);
-    if (A.rows() > 0) c.upper.head(A.rows()) = vector_from_json(j["b"], where);
-    c.lower.tail(d) = lo;
-    c.upper.tail(d) = hi;
-    const double ref = j.at("reference").get<double>();
-    const double ref_error = j.at("reference_abs_error").get<double>();
+    const double ref = dc.reference;
+    const double ref_error = dc.reference_abs_error;
     for (const std::string& n : mass_estimator_names()) {
       const auto est = make_mass_estimator(n);
       if (!est->supports_dimension(d)) continue;
@@ -215,8 +231,18 @@ TEST_CASE("dataset cases: every estimator against datasets/cdf-cases", "[mass_es
       const double bound = e.error_kind == ErrorKind::kThreeSigma      ? 5.0 / 3.0 * e.error
                            : e.error_kind == ErrorKind::kStandardError ? 5.0 * e.error
                                                                        : e.error;
-      CAPTURE(where, n, e.probability, ref, e.error, e.relative_error);
+      CAPTURE(where, n, e.probability, ref, e.error, e.relative_error, e.reliability_reason);
       CHECK(e.status == MassStatus::kOk);
+      ++estimates;
+      // Exact methods and the certified bound always hold; a sampled bar may say it does not.
+      if (e.error_kind == ErrorKind::kRounding || e.error_kind == ErrorKind::kUpperBound)
+        CHECK(e.reliable());
+      if (!e.reliable()) {
+        // No bar claimed: nothing to check but the reason (reliability tests below).
+        CHECK(!e.reliability_reason.empty());
+        ++unreliable;
+        continue;
+      }
       if (e.error_kind == ErrorKind::kUpperBound) {
         // tilting-bound: a certified upper bound exp(ψ*), so it must lie above the reference.
         CHECK(e.probability >= ref * (1.0 - 1e-9) - ref_error);
@@ -226,6 +252,80 @@ TEST_CASE("dataset cases: every estimator against datasets/cdf-cases", "[mass_es
     }
   }
   CHECK(files >= 40);
+  // The rule is not "always unreliable": most of these estimates keep their bar.
+  CAPTURE(estimates, unreliable);
+  CHECK(unreliable * 5 <= estimates);
+}
+
+TEST_CASE("reliability: a bar that cannot hold says so; prob falls back to tilting",
+          "[mass_estimator]") {
+  // P8_d12 (ordering polytope, d = 12, m = 23, mass 1/(2^12 12!) = 5.1e-13) and B12 (d = 15
+  // equicorrelated orthant in the tail, 14 redundant rows, mass 1.005e-6): genz's lattice at
+  // default settings misses the mass (P8_d12 was reported 4.95e-15 ± 7.0e-15) and must say so.
+  for (const char* file : {"P8_d12.json", "B12.json"}) {
+    const DatasetCase dc = load_dataset_case(std::filesystem::path(CONSTELLATION_SOURCE_DIR) /
+                                             "datasets/cdf-cases" / file);
+    CAPTURE(file, dc.reference);
+    for (std::uint64_t seed : {1, 2, 3}) {
+      RandomStream rng(seed, derive_stream(StreamPurpose::kMassEstimate));
+      const MassEstimate e = make_mass_estimator("genz")->estimate(dc.g, dc.region, rng);
+      CAPTURE(seed, e.probability, e.relative_error, e.reliability_reason);
+      CHECK(e.reliability == Reliability::kUnreliable);
+      CHECK(!e.reliability_reason.empty());
+
+      RandomStream rng2(seed, derive_stream(StreamPurpose::kMassEstimate));
+      const ProbEstimate pe = estimate_probability(dc.g, dc.region, "", {}, rng2);
+      CHECK(pe.fallback_from == "genz");
+      CHECK(pe.estimator == "tilting");
+      CHECK(pe.replaced.reliability == Reliability::kUnreliable);
+      CHECK(pe.estimate.reliable());
+      // tilting's bar holds: within 5 standard errors of the exact value.
+      CHECK(std::abs(pe.estimate.probability - dc.reference) <= 5.0 * pe.estimate.error);
+      CHECK(pe.estimate.relative_error < 0.01);
+
+      // A named estimator is reported as asked, without a fallback.
+      RandomStream rng3(seed, derive_stream(StreamPurpose::kMassEstimate));
+      const ProbEstimate named = estimate_probability(dc.g, dc.region, "genz", {}, rng3);
+      CHECK(named.fallback_from.empty());
+      CHECK(named.estimator == "genz");
+      CHECK(named.estimate.reliability == Reliability::kUnreliable);
+    }
+  }
+  // A case inside genz's domain keeps it, without a fallback (B2p: d = 10, mass 0.45).
+  const DatasetCase easy = load_dataset_case(std::filesystem::path(CONSTELLATION_SOURCE_DIR) /
+                                             "datasets/cdf-cases/B2p.json");
+  RandomStream rng(1, derive_stream(StreamPurpose::kMassEstimate));
+  const ProbEstimate pe = estimate_probability(easy.g, easy.region, "", {}, rng);
+  CHECK(pe.estimator == "genz");
+  CHECK(pe.fallback_from.empty());
+  CHECK(pe.estimate.reliable());
+  CHECK(std::abs(pe.estimate.probability - easy.reference) <= pe.estimate.error);
+}
+
+TEST_CASE("reliability: mc without hits and exact methods", "[mass_estimator]") {
+  // mc on a 1e-10 tail with 1000 draws: no hit, a zero estimate whose bar says nothing.
+  const Gaussian g(Eigen::Vector2d::Zero(), Eigen::Matrix2d::Identity());
+  LinearConstraints c;
+  c.A = Eigen::Matrix2d::Identity();
+  c.lower = Eigen::Vector2d::Constant(4.5);
+  c.upper = Eigen::Vector2d::Constant(kInf);
+  RandomStream rng(7, 7);
+  const MassEstimate mc = make_mass_estimator("mc", {.samples = 1000})->estimate(g, c, rng);
+  CHECK(mc.probability == 0.0);
+  CHECK(mc.reliability == Reliability::kUnreliable);
+  // Fallback for the default of a semidefinite case is tilting too; here the exact method
+  // holds (d = 2 default) and no fallback happens.
+  const ProbEstimate pe = estimate_probability(g, c, "", {}, rng);
+  CHECK(pe.estimator == "exact-2d");
+  CHECK(pe.estimate.reliable());
+  CHECK(pe.fallback_from.empty());
+  // With 1e6 draws at mass 0.1: many hits, the bar holds.
+  c.lower = Eigen::Vector2d::Constant(-0.2);
+  c.upper = Eigen::Vector2d::Constant(0.2);
+  const MassEstimate mc2 = make_mass_estimator("mc", {.samples = 200000})->estimate(g, c, rng);
+  CHECK(mc2.reliable());
+  CHECK(to_string(Reliability::kOk) == "ok");
+  CHECK(to_string(Reliability::kUnreliable) == "unreliable");
 }
 
 TEST_CASE("all estimators agree on random polytopes within their combined error",

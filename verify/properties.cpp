@@ -172,14 +172,11 @@ struct Draws {
   int n = 0;
 };
 
-// Randomised-QMC error bars (genz: 3 × the standard error over shifts) are only claimed where
-// the reported relative error is at most 10 %: beyond that the integrand is rare-event (a few
-// lattice points carry the mass), the shift means are heavy-tailed and their sample variance
-// under-states the error by large factors (seen at 40 % reported, 3× actual: genz.hpp, Limits).
-constexpr double kMaxQmcRelativeError = 0.1;
-bool outside_error_domain(const MassEstimate& m) {
-  return m.error_kind == ErrorKind::kThreeSigma && m.relative_error > kMaxQmcRelativeError;
-}
+// Error bars are only tested where the estimator claims them (MassEstimate::reliability): e.g.
+// genz beyond 10 % relative error, where the integrand is rare-event (a few lattice points carry
+// the mass), the shift means are heavy-tailed and their sample variance under-states the error
+// by large factors (seen at 40 % reported, 3× actual: genz.hpp, reliability rule).
+bool outside_error_domain(const MassEstimate& m) { return !m.reliable(); }
 
 // n actions from `sample(draw_index)` (a WalkSampler or a CensoredSampler), tallied.
 template <class Sampler>
@@ -986,9 +983,8 @@ void test_against_reference(CaseState& s, const TestPolytope& poly, const std::s
   const std::string test_name = fmt::format("estimator_z:{}:{}", name, poly.origin);
   if (outside_error_domain(m)) {
     s.rec.skip(kEstimatorAccuracy, test_name,
-               fmt::format("reported relative error {:.3g} > {}: outside the stated "
-                           "domain of its error bar (genz.hpp, Limits)",
-                           m.relative_error, kMaxQmcRelativeError));
+               fmt::format("reliability {} (reported relative error {:.3g}): {}",
+                           to_string(m.reliability), m.relative_error, m.reliability_reason));
     return;
   }
   const double sd_all = std::hypot(sd, poly.ref.sd);
@@ -1026,7 +1022,7 @@ void test_estimators_agree(CaseState& s, const TestPolytope& poly,
           fmt::format("estimators_agree:{}:{}:{}", got[a].first, got[b].first, poly.origin);
       if (outside_error_domain(x) || outside_error_domain(y)) {
         s.rec.skip(kEstimatorAccuracy, test_name,
-                   "a reported relative error above the stated domain of its error bar");
+                   "an estimate whose error bar is not claimed (reliability unreliable)");
         continue;
       }
       const double z = (x.probability - y.probability) / sd;

@@ -632,7 +632,10 @@ json safe_mass_json(const SafeMassInterval& s) {
           {"upper", json_number(s.upper)},
           {"log_lower", json_number(s.log_lower)},
           {"log_upper", json_number(s.log_upper)},
-          {"estimator_error", json_number(s.estimator_error)}};
+          {"estimator_error", json_number(s.estimator_error)},
+          {"reliability", s.unreliable_estimates == 0 ? "ok" : "unreliable"},
+          {"reliability_reason", std::string(s.first_unreliable_reason)},
+          {"unreliable_estimates", s.unreliable_estimates}};
 }
 
 json constellation_summary_json(const ConstellationSummary& s) {

@@ -648,8 +648,16 @@ SafeMassInterval Constellation::safe_mass_interval() const {
   s.lower = std::clamp(std::exp(s.log_lower), 0.0, 1.0);
   s.upper = std::clamp(std::exp(s.log_upper), 0.0, 1.0);
   double err = 0.0;
+  const auto count_unreliable = [&s](const MassEstimate& m) {
+    if (m.reliable()) return;
+    if (s.unreliable_estimates++ == 0) s.first_unreliable_reason = m.reliability_reason;
+  };
+  count_unreliable(r.mass);
   for (const Node& n : nodes_)
-    if (n.num_children() == 0 && !n.dead() && n.mass.status == MassStatus::kOk) err += n.mass.error;
+    if (n.num_children() == 0 && !n.dead() && n.mass.status == MassStatus::kOk) {
+      err += n.mass.error;
+      if (&n != &r) count_unreliable(n.mass);
+    }
   s.estimator_error = r.mass.probability > 0.0 ? err / r.mass.probability : err;
   return s;
 }

@@ -21,6 +21,11 @@ constexpr double kSqrt2 = std::numbers::sqrt2;
 // A row's remaining part (columns ≥ i) below this norm is zero: the row belongs to an earlier
 // group. Rows have unit norm and the reflections preserve it, so this is relative.
 constexpr double kZeroTail = 1e-12;
+// The reliability rule's far-tail sign (genz.hpp): fewer effective points per shift than this.
+// Measured at default settings (2 039 points per shift) on datasets/cdf-cases: the cases whose
+// bar failed had 1.1–12 (P8_d10/d12, B8_d20, B10, B12, P9_d10), those whose bar held ≥ 32 (B11)
+// and mostly hundreds or more (B2p, B3_d15, P6, P7).
+constexpr double kMinEffectivePoints = 20.0;
 
 // Boost.Math in plain double: the default policy promotes double to long double, ~5× slower.
 using FastPolicy = boost::math::policies::policy<boost::math::policies::promote_double<false>>;
@@ -154,12 +159,19 @@ inline double lattice_to_w(double x) {
   return std::clamp(x, kWMin, kWMax);
 }
 
-// log of the mean of the integrand over n points x from next_point(), in log space.
+// One shift's mean of the integrand, in log space, and the effective number of points carrying
+// it, ESS = (Σ f)² / Σ f² (n for a constant integrand, 1 when one point holds all the mass).
+struct ShiftMean {
+  double log_mean = -kInf;
+  double ess = 0.0;
+};
+
+// The mean of the integrand over n points x from next_point(), in log space.
 template <class NextPoint>
-double log_mean_over_points(const Plan& p, std::int64_t n, NextPoint&& next_point,
-                            std::vector<double>& w, std::vector<double>& y) {
+ShiftMean log_mean_over_points(const Plan& p, std::int64_t n, NextPoint&& next_point,
+                               std::vector<double>& w, std::vector<double>& y) {
   const int s = p.D - 1;
-  double M = -kInf, S = 0.0;  // Σ exp(v − M)
+  double M = -kInf, S = 0.0, S2 = 0.0;  // Σ exp(v − M), Σ exp(2(v − M))
   for (std::int64_t i = 0; i < n; ++i) {
     const std::vector<double>& x = next_point();
     for (int k = 0; k < s; ++k)
@@ -167,22 +179,26 @@ double log_mean_over_points(const Plan& p, std::int64_t n, NextPoint&& next_poin
     const double v = log_integrand(p, w.data(), y.data());
     if (v == -kInf) continue;
     if (v > M) {
-      S = S * std::exp(M - v) + 1.0;
+      const double f = std::exp(M - v);
+      S = S * f + 1.0;
+      S2 = S2 * f * f + 1.0;
       M = v;
     } else {
-      S += std::exp(v - M);
+      const double f = std::exp(v - M);
+      S += f;
+      S2 += f * f;
     }
   }
-  if (M == -kInf) return -kInf;
-  return M + std::log(S / static_cast<double>(n));
+  if (M == -kInf) return {};
+  return {M + std::log(S / static_cast<double>(n)), S * S / S2};
 }
 
 // One randomly shifted estimate with n points: the Korobov lattice rule `rule` when given
 // (rule->points == n), else the Kronecker sequence {i α + Δ} with Richtmyer's α (beyond the
 // table's dimensions).
-double shifted_log_mean(const Plan& p, std::int64_t n, const LatticeRule* rule, RandomStream& rng,
-                        std::vector<double>& w, std::vector<double>& y,
-                        const std::vector<double>& alpha) {
+ShiftMean shifted_log_mean(const Plan& p, std::int64_t n, const LatticeRule* rule,
+                           RandomStream& rng, std::vector<double>& w, std::vector<double>& y,
+                           const std::vector<double>& alpha) {
   const int s = p.D - 1;
   std::vector<double> shift(static_cast<std::size_t>(s));
   for (int k = 0; k < s; ++k) shift[static_cast<std::size_t>(k)] = rng.uniform();
@@ -206,6 +222,117 @@ double shifted_log_mean(const Plan& p, std::int64_t n, const LatticeRule* rule, 
         return x;
       },
       w, y);
+}
+
+// The shifts of the final rule: their mean and the variance of that mean on the common scale
+// exp(scale), and the smallest effective point count of a shift.
+struct LatticeRun {
+  double scale = -kInf, mu = 0.0, var = 0.0;
+  double min_ess = 0.0;  // min over the final shifts of ShiftMean::ess
+  std::int64_t points_per_shift = 0, samples = 0;
+  int shifts = 0, levels = 0;
+};
+
+// Mean and variance of the mean over the shifts, on the common scale exp(max log).
+void shift_statistics(const std::vector<ShiftMean>& shifts, LatticeRun& run) {
+  run.scale = -kInf;
+  run.min_ess = kInf;
+  for (const ShiftMean& m : shifts) {
+    run.scale = std::max(run.scale, m.log_mean);
+    run.min_ess = std::min(run.min_ess, m.ess);
+  }
+  run.mu = run.var = 0.0;
+  run.shifts = static_cast<int>(shifts.size());
+  if (run.scale == -kInf) return;
+  // Two passes: with a lattice the shifts can agree to 1e-10 relative, where Σv² − n·mean²
+  // would cancel to rounding noise (or to 0).
+  const double count = static_cast<double>(shifts.size());
+  double sum = 0.0;
+  for (const ShiftMean& m : shifts) sum += std::exp(m.log_mean - run.scale);
+  run.mu = sum / count;
+  double ss = 0.0;
+  for (const ShiftMean& m : shifts) {
+    const double v = std::exp(m.log_mean - run.scale) - run.mu;
+    ss += v * v;
+  }
+  run.var = ss / (count - 1.0) / count;
+}
+
+// The next rule's size when the error `err` of a rule of n points misses the target `tol`:
+// n (err / tol)^(1/α) with the rate α measured on the last two rules (clamped to [½, 1]; 1 before
+// there are two), times 1.2 for the noise of a 10-shift error, and at least 2n, at most 64n.
+// Predicting the size instead of doubling cuts the discarded pilot work (the estimate uses the
+// final rule's shifts alone) from about the final rule's cost to a fraction of it.
+std::int64_t next_rule_size(std::int64_t n, double err, double tol, std::int64_t prev_n,
+                            double prev_err) {
+  double alpha = 1.0;
+  if (prev_n > 0 && prev_err > 0.0 && err > 0.0 && n > prev_n)
+    alpha =
+        std::clamp(std::log(prev_err / err) / std::log(static_cast<double>(n) / prev_n), 0.5, 1.0);
+  const double growth = std::clamp(1.2 * std::pow(err / tol, 1.0 / alpha), 2.0, 64.0);
+  return static_cast<std::int64_t>(std::ceil(growth * static_cast<double>(n)));
+}
+
+// The randomised lattice rule, grown until the error target or max_samples.
+LatticeRun integrate_by_lattice(const Plan& plan, const EstimatorOptions& opt, RandomStream& rng) {
+  const int R = opt.randomizations;
+  const int s = plan.D - 1;
+  const bool lattice = s <= lattice_rule_max_dims();
+  std::vector<double> alpha(static_cast<std::size_t>(s)), w(static_cast<std::size_t>(s));
+  std::vector<double> y(static_cast<std::size_t>(plan.D), 0.0);
+  for (int k = 0; k < s; ++k) alpha[static_cast<std::size_t>(k)] = richtmyer(k);
+  std::int64_t target = std::max<std::int64_t>(1, opt.samples / R);
+  // Shift estimates of the current rule only: when the rule grows, the earlier (pilot) shifts
+  // are dropped rather than combined by their estimated variances as MVTDST does. Those
+  // weights favour the level whose variance happened to come out small, which on skewed
+  // integrands gave a confident wrong answer (verify study: 1 % off at a reported 0.03 %).
+  std::vector<ShiftMean> shifts;
+  LatticeRun run;
+  std::int64_t n = 0, prev_n = 0;
+  double prev_err = 0.0;
+  for (;;) {
+    LatticeRule rule;
+    std::int64_t n_level = target;
+    if (lattice) {
+      rule = korobov_lattice_rule(target, s);
+      n_level = rule.points;
+    }
+    if (n_level != n) shifts.clear();  // at the largest rule, shifts accumulate instead
+    n = n_level;
+    for (int r = 0; r < R; ++r)
+      shifts.push_back(shifted_log_mean(plan, n, lattice ? &rule : nullptr, rng, w, y, alpha));
+    run.samples += n * R;
+    ++run.levels;
+    shift_statistics(shifts, run);
+    run.points_per_shift = n;
+    const double err_rel = run.mu > 0.0 ? 3.0 * std::sqrt(run.var) / run.mu : kInf;
+    const double p = run.mu > 0.0 ? std::exp(run.scale + std::log(run.mu)) : 0.0;
+    const double tol = std::max(opt.abs_error, opt.rel_error * p);
+    const bool met = err_rel * p <= opt.abs_error || err_rel <= opt.rel_error;
+    if (!opt.has_error_target() || met || run.samples + 2 * n * R > opt.max_samples) break;
+    const double err = err_rel * p;
+    const std::int64_t next = next_rule_size(n, err, tol, prev_n, prev_err);
+    prev_n = n;
+    prev_err = err;
+    // Within max_samples: the largest size that fits (at least 2n, checked above).
+    target = std::min(next, (opt.max_samples - run.samples) / R);
+  }
+  return run;
+}
+
+// genz's reliability rule (genz.hpp): the bar is trusted only inside the documented domain.
+void apply_reliability_rule(const LatticeRun& run, MassEstimate& est) {
+  if (!(est.relative_error <= kMaxTrustedRelativeError)) {
+    est.mark_unreliable(
+        "relative error above 10 %: outside the lattice's trusted domain, where the shifts' "
+        "variance under-states the error of a rare-event integrand");
+    return;
+  }
+  if (run.min_ess < kMinEffectivePoints) {
+    est.mark_unreliable(
+        "far-tail regime: fewer than 20 effective lattice points carry a shift's mass, so the "
+        "shifts' variance does not bound the error");
+  }
 }
 
 }  // namespace
@@ -321,8 +448,8 @@ MassEstimate GenzEstimator::estimate_impl(const Gaussian& g, const LinearConstra
     est.error_kind = ErrorKind::kRounding;
     return est;
   }
-  std::vector<double> y(static_cast<std::size_t>(plan.D), 0.0);
   if (plan.D == 1) {
+    std::vector<double> y(1, 0.0);
     // Nothing to integrate: one merged interval (exact).
     double a, b;
     group_interval(plan, 0, y.data(), a, b);
@@ -337,68 +464,23 @@ MassEstimate GenzEstimator::estimate_impl(const Gaussian& g, const LinearConstra
     est.error = est.relative_error * est.probability;
     return est;
   }
-  const EstimatorOptions& opt = options();
-  const int R = opt.randomizations;
-  const int s = plan.D - 1;
-  const bool lattice = s <= lattice_rule_max_dims();
-  std::vector<double> alpha(static_cast<std::size_t>(s)), w(static_cast<std::size_t>(s));
-  for (int k = 0; k < s; ++k) alpha[static_cast<std::size_t>(k)] = richtmyer(k);
-  std::int64_t target = std::max<std::int64_t>(1, opt.samples / R);
-  // Shift estimates of the current rule only: when the rule grows, the earlier (pilot) shifts
-  // are dropped rather than combined by their estimated variances as MVTDST does. Those
-  // weights favour the level whose variance happened to come out small, which on skewed
-  // integrands gave a confident wrong answer (verify study: 1 % off at a reported 0.03 %).
-  std::vector<double> logs;
-  std::int64_t n = 0, used = 0;
-  int levels = 0;
-  double scale = -kInf, mu = 0.0, var = 0.0;
-  for (;;) {
-    LatticeRule rule;
-    std::int64_t n_level = target;
-    if (lattice) {
-      rule = korobov_lattice_rule(target, s);
-      n_level = rule.points;
-    }
-    if (n_level != n) logs.clear();  // at the largest rule, shifts accumulate instead
-    n = n_level;
-    for (int r = 0; r < R; ++r)
-      logs.push_back(shifted_log_mean(plan, n, lattice ? &rule : nullptr, rng, w, y, alpha));
-    used += n * R;
-    ++levels;
-    // Mean and variance of the mean over the shifts, on the common scale exp(lmax).
-    scale = *std::max_element(logs.begin(), logs.end());
-    mu = var = 0.0;
-    if (scale > -kInf) {
-      // Two passes: with a lattice the shifts can agree to 1e-10 relative, where
-      // Σv² − n·mean² would cancel to rounding noise (or to 0).
-      const double count = static_cast<double>(logs.size());
-      double sum = 0.0;
-      for (double l : logs) sum += std::exp(l - scale);
-      mu = sum / count;
-      double ss = 0.0;
-      for (double l : logs) ss += (std::exp(l - scale) - mu) * (std::exp(l - scale) - mu);
-      var = ss / (count - 1.0) / count;
-    }
-    const double err_rel = mu > 0.0 ? 3.0 * std::sqrt(var) / mu : kInf;
-    const double p = mu > 0.0 ? std::exp(scale + std::log(mu)) : 0.0;
-    const bool met = err_rel * p <= opt.abs_error || err_rel <= opt.rel_error;
-    if (!opt.has_error_target() || met || used + 2 * n * R > opt.max_samples) break;
-    target = 2 * n;
-  }
-  est.samples = used;
-  est.iterations = levels;
-  if (!(mu > 0.0)) {
+  const LatticeRun run = integrate_by_lattice(plan, options(), rng);
+  est.samples = run.samples;
+  est.iterations = run.levels;
+  if (!(run.mu > 0.0)) {
     // No lattice point fell inside: the estimate is 0 with no information on its error.
     est.probability = 0.0;
     est.log_probability = -kInf;
     est.relative_error = kInf;
     est.error = kInf;  // not 0: a zero estimate from a rare-event integrand is not certain
+    est.mark_unreliable("no lattice point inside the region: a zero estimate without error");
     return est;
   }
-  est.log_probability = scale + std::log(mu);
+  est.log_probability = run.scale + std::log(run.mu);
   est.probability = std::exp(est.log_probability);
-  est.relative_error = 3.0 * std::sqrt(var) / mu;
+  est.relative_error = 3.0 * std::sqrt(run.var) / run.mu;
   est.error = est.relative_error * est.probability;
+  apply_reliability_rule(run, est);
   return est;
 }
 

@@ -39,6 +39,16 @@ std::string_view to_string(MassStatus s) {
   return "unknown";
 }
 
+std::string_view to_string(Reliability r) {
+  switch (r) {
+    case Reliability::kOk:
+      return "ok";
+    case Reliability::kUnreliable:
+      return "unreliable";
+  }
+  return "unknown";
+}
+
 std::string EstimatorOptions::validate() const {
   if (samples < 1) return fmt::format("samples must be at least 1, got {}", samples);
   if (randomizations < 2)
@@ -86,6 +96,8 @@ MassEstimate MassEstimator::estimate(const Gaussian& g, const LinearConstraints&
     e.log_probability = -std::numeric_limits<double>::infinity();
     e.error = 0.0;
     e.relative_error = 0.0;
+    e.reliability = Reliability::kOk;
+    e.reliability_reason = {};
     return e;
   }
   assert(e.probability >= 0.0 && e.probability <= 1.0 + 1e-12);
@@ -94,6 +106,9 @@ MassEstimate MassEstimator::estimate(const Gaussian& g, const LinearConstraints&
                            ? std::exp(std::log(e.error) - e.log_probability)
                            : std::numeric_limits<double>::infinity();
   }
+  // A safety net under the estimators' own rules: a bar that is not a finite number is no bar.
+  if (e.reliable() && !(e.error >= 0.0 && std::isfinite(e.error)))
+    e.mark_unreliable("the error is not a finite number");
   return e;
 }
 
@@ -158,6 +173,24 @@ std::string default_mass_estimator(int d) {
   if (d == 1) return "exact-1d";
   if (d == 2) return "exact-2d";
   return "genz";
+}
+
+ProbEstimate estimate_probability(const Gaussian& g, const LinearConstraints& region,
+                                  std::string_view name, const EstimatorOptions& options,
+                                  RandomStream& rng) {
+  ProbEstimate out;
+  const bool by_default = name.empty();
+  out.estimator = !by_default         ? std::string(name)
+                  : g.is_degenerate() ? std::string("mc")
+                                      : default_mass_estimator(g.dim());
+  out.estimate = make_mass_estimator(out.estimator, options)->estimate(g, region, rng);
+  if (!by_default || out.estimate.reliable() || out.estimator == "tilting") return out;
+  // docs/design.md §4: no default estimate leaves with a bar known not to hold.
+  out.fallback_from = out.estimator;
+  out.replaced = out.estimate;
+  out.estimator = "tilting";
+  out.estimate = make_mass_estimator("tilting", options)->estimate(g, region, rng);
+  return out;
 }
 
 std::string default_tree_estimator(int d, bool bounds) {

@@ -68,6 +68,14 @@ MassEstimate MonteCarloEstimator::estimate_impl(const Gaussian& g, const LinearC
       hits > 0 ? std::log(est.probability) : -std::numeric_limits<double>::infinity();
   est.relative_error =
       hits > 0 ? est.error / est.probability : std::numeric_limits<double>::infinity();
+  // The reliability rule (monte_carlo.hpp): the binomial standard error is a bar only with
+  // enough hits for its normal approximation.
+  if (hits == 0)
+    est.mark_unreliable("no draw fell inside the region: a zero estimate whose error is unknown");
+  else if (!(est.relative_error <= kMaxTrustedRelativeError))
+    est.mark_unreliable(
+        "relative error above 10 % (fewer than ~100 hits): the binomial standard error's normal "
+        "approximation does not hold");
   return est;
 }
 

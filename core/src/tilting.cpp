@@ -1160,6 +1160,34 @@ double tilting_proposal(const TiltingSetup& s, RandomStream& rng, double* y, boo
   return logw;
 }
 
+namespace {
+
+// The reliability rule (tilting.hpp): the weights lie in [0, U], U = exp(ψ*), so their variance
+// is at most ℓ (U − ℓ) and the relative standard error at most √((U/ℓ − 1)/n): a certified bar.
+void apply_tilting_reliability_rule(double psi_star, double max_log_weight, std::int64_t n,
+                                    MassEstimate& e) {
+  // Rounding slack of the bound (the homotopy's first-order lift is inside ψ*, ~1e-7 in log).
+  constexpr double kLogSlack = 1e-6;
+  if (max_log_weight > psi_star + kLogSlack) {
+    e.mark_unreliable(
+        "a weight exceeded the bound exp(psi*): the saddle point is not the minimax one, so "
+        "neither the bound nor the variance is certified");
+    return;
+  }
+  if (!(e.relative_error <= kMaxTrustedRelativeError)) {
+    e.mark_unreliable("relative error above 10 %: too few samples for the standard error");
+    return;
+  }
+  const double ratio = std::exp(psi_star - e.log_probability);  // U / ℓ̂ ≥ 1 up to noise
+  const double worst = std::sqrt(std::max(ratio - 1.0, 0.0) / static_cast<double>(n));
+  if (!(worst <= kMaxTrustedRelativeError))
+    e.mark_unreliable(
+        "bound exp(psi*) far above the estimate: the weights' certified worst-case relative "
+        "standard error exceeds 10 %, so the sample variance is not certified");
+}
+
+}  // namespace
+
 MassEstimate tilting_estimate(const TiltingSetup& s, std::int64_t n, RandomStream& rng) {
   MassEstimate e;
   e.error_kind = ErrorKind::kStandardError;
@@ -1207,6 +1235,7 @@ MassEstimate tilting_estimate(const TiltingSetup& s, std::int64_t n, RandomStrea
     e.log_probability = -kInf;
     e.error = 0.0;
     e.relative_error = kInf;
+    e.mark_unreliable("every proposal died: a zero estimate whose error is unknown");
     return e;
   }
   const double variance = m2 / static_cast<double>(n - 1);
@@ -1214,6 +1243,7 @@ MassEstimate tilting_estimate(const TiltingSetup& s, std::int64_t n, RandomStrea
   e.probability = std::exp(e.log_probability);
   e.relative_error = std::sqrt(variance / static_cast<double>(n)) / mean;
   e.error = e.relative_error * e.probability;
+  apply_tilting_reliability_rule(s.psi_star, max_lw, n, e);
   return e;
 }
 

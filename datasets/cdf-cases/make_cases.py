@@ -160,3 +160,29 @@ for d in (5, 10):
             rows.append(r)
     write(f"P9_d{d}", poly([0] * d, np.eye(d), rows, [0] * len(rows), 1 / math.factorial(d),
                            1e-16 / math.factorial(d), "exchangeability: 1/d!", "all pairwise orders"))
+# P8_d12: the ordering polytope at d = 12, mass 5.1e-13, where a lattice's error bar fails
+# (far tail with m > d); the reliability tests (tests/mass_estimator_test.cpp) use it.
+d = 12
+A = np.zeros((2 * d - 1, d))
+for i in range(d - 1):
+    A[i, i + 1], A[i, i] = 1, -1
+for i in range(d):
+    A[d - 1 + i, i] = -1
+write("P8_d12", poly([0] * d, np.eye(d), A, [0] * (2 * d - 1), 1 / (2 ** d * math.factorial(d)),
+                     1e-16 / (2 ** d * math.factorial(d)), "exchangeability: 1/(2^d d!)",
+                     "x_{i+1} - x_i <= 0 and -x_i <= 0 (m = 23); genz at default settings "
+                     "reported 4.95e-15 +- 7.0e-15 before its reliability rule"))
+# B12: d = 15 equicorrelated (rho = 1/2) orthant x_i >= 5/2 with 14 redundant rows
+# x_i + x_{i+1} >= 5 (implied by the box): m > d in a tail of mass 1.005e-6. Reference: the
+# one-factor integral (scipy.integrate.quad, epsrel 1e-13, log-space integrand), cross-checked
+# with R mvtnorm 1.1-3 on the orthant alone (the redundant rows do not change the region).
+d = 15
+rows = []
+for i in range(d - 1):
+    r = [0.0] * d
+    r[i], r[i + 1] = -1.0, -1.0
+    rows.append(r)
+write("B12", poly([0] * d, equi(d, 0.5), rows, [-5.0] * (d - 1), 1.0051120113459475e-06, 1e-16,
+                  "one-factor integral (scipy quad, epsrel 1e-13; datasets/cdf-cases/README.md)",
+                  "x_i >= 2.5 with redundant rows x_i + x_{i+1} >= 5; mvtnorm (orthant) agrees",
+                  lower=[2.5] * d, upper=[INF] * d))

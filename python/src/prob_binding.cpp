@@ -71,19 +71,19 @@ py::dict prob(py::object mean_obj, py::object cov_obj, py::object A, py::object 
   set_double(rel_error, "rel_error", eo.rel_error);
   set_int64(max_samples, "max_samples", eo.max_samples);
   if (const std::string why = eo.validate(); !why.empty()) throw py::value_error("prob: " + why);
-  std::string name =
-      g.is_degenerate() ? std::string("mc") : default_mass_estimator(static_cast<int>(d));
+  std::string name;  // empty: the default, with its fallback (estimate_probability)
   set_string(estimator_obj, "estimator", name);
-  const auto est = make_mass_estimator(name, eo);  // unknown name: ValueError listing the names
+  if (!name.empty()) make_mass_estimator(name, eo);  // unknown name: ValueError listing the names
   const std::uint64_t seed = as_seed(seed_obj, "seed");
-  MassEstimate e;
+  ProbEstimate pe;
   {
     py::gil_scoped_release release;
     RandomStream rng(seed, derive_stream(StreamPurpose::kMassEstimate));
-    e = est->estimate(g, c, rng);
+    pe = estimate_probability(g, c, name, eo, rng);
   }
+  const MassEstimate& e = pe.estimate;
   py::dict r;
-  r["estimator"] = name;
+  r["estimator"] = pe.estimator;
   r["status"] = std::string(to_string(e.status));
   r["probability"] = e.probability;
   r["log_probability"] = e.log_probability;
@@ -94,6 +94,22 @@ py::dict prob(py::object mean_obj, py::object cov_obj, py::object A, py::object 
   r["samples"] = e.samples;
   r["iterations"] = e.iterations;
   r["path"] = std::string(e.path);
+  r["reliability"] = std::string(to_string(e.reliability));
+  r["reliability_reason"] = std::string(e.reliability_reason);
+  if (!pe.fallback_from.empty()) {
+    const MassEstimate& f = pe.replaced;
+    r["fallback_from"] = pe.fallback_from;
+    py::dict fe;
+    fe["probability"] = f.probability;
+    fe["log_probability"] = f.log_probability;
+    fe["error"] = f.error;
+    fe["error_kind"] = std::string(to_string(f.error_kind));
+    fe["relative_error"] = f.relative_error;
+    fe["samples"] = f.samples;
+    fe["reliability"] = std::string(to_string(f.reliability));
+    fe["reliability_reason"] = std::string(f.reliability_reason);
+    r["fallback_from_estimate"] = fe;
+  }
   return r;
 }
 
@@ -134,7 +150,10 @@ Arguments:
   randomizations, abs_error, rel_error, max_samples (None = the C++ defaults).
 
 Returns a dict: estimator, status ('ok' or 'empty'), probability, log_probability, error,
-error_kind, relative_error, log_upper_bound, samples, iterations, path. Releases the GIL.)doc");
+error_kind, relative_error, log_upper_bound, samples, iterations, path, reliability ('ok' or
+'unreliable': whether the error bar holds) and reliability_reason; without an estimator, when the
+default's bar does not hold, tilting's estimate with fallback_from and fallback_from_estimate.
+Releases the GIL.)doc");
 }
 
 }  // namespace constellation::python

@@ -28,6 +28,19 @@ cli_json_test(NAME cli:prob:B1 ARGS prob ${_cases}/B1.json --seed 7
   CHECKS "error_kind == three-sigma" "estimator == genz" "seed == 7" "status == ok"
          "probability >= 0.827" "probability < 0.830")
 
+# Reliability: B1 keeps genz's bar ("ok", no fallback). P8_d12 (d = 12, m = 23, exact 1/(2^12 12!)
+# = 5.0969e-13), where genz's lattice cannot hold its bar at default settings: the default says
+# so and falls back to tilting (within 1 % of the exact value); asked for genz, the estimate is
+# "unreliable" with a reason.
+cli_json_test(NAME cli:prob:reliability_ok ARGS prob ${_cases}/B1.json
+  CHECKS "reliability == ok" "fallback_from absent" "estimator == genz")
+cli_json_test(NAME cli:prob:reliability_fallback ARGS prob ${_cases}/P8_d12.json
+  CHECKS "reliability == ok" "estimator == tilting" "fallback_from == genz"
+         "fallback_from_estimate.reliability == unreliable"
+         "probability >= 5.046e-13" "probability <= 5.148e-13")
+cli_json_test(NAME cli:prob:reliability_genz ARGS prob ${_cases}/P8_d12.json --estimator genz
+  CHECKS "reliability == unreliable" "estimator == genz")
+
 # mc with explicit --samples and --seed: the sample count is echoed.
 cli_json_test(NAME cli:prob:mc ARGS prob ${_cases}/P4.json --estimator mc --samples 5000 --seed 3
   CHECKS "error_kind == standard-error" "estimator == mc" "samples == 5000" "seed == 3"

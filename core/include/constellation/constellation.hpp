@@ -186,6 +186,10 @@ struct SafeMassInterval {
   double log_upper = 0.0;
   // Σ of the frontier masses' absolute errors / N(I) (their kinds as the estimator's).
   double estimator_error = 0.0;
+  // The root's and the frontier's estimates whose error bar does not hold (MassEstimate::
+  // reliability): estimator_error is trusted only when this is 0.
+  std::int64_t unreliable_estimates = 0;
+  std::string_view first_unreliable_reason{};  // the first such estimate's reason
 };
 
 struct ConstellationSummary {

@@ -22,19 +22,28 @@
 // place.) Each shift's mean is formed in log space (products of interval probabilities as
 // scaled doubles, means by log-sum-exp), so masses far below the smallest double stay finite
 // in log_probability. error = 3 × the standard error over shifts (ErrorKind::kThreeSigma).
-// With an error target, the rule's size is doubled until the target or max_samples is
-// reached; the estimate and its error come from the shifts of the final rule alone (at the
+// With an error target, the rule grows until the target or max_samples is reached, each next
+// size predicted from the error's measured rate in n (×2 … ×64, genz.cpp next_rule_size); the estimate and its error come from the shifts of the final rule alone (at the
 // largest tabulated rule, further shifts are pooled). MVTDST instead combines levels by their
 // estimated inverse variances, which on skewed integrands picks the level whose variance came
 // out small by chance: the verify study saw 1 % errors reported as 0.03 %.
 //
 // Limits: the relative accuracy falls in far tails (cdf-cases P8 at d = 10), as for mvtnorm;
-// intervals narrower than ~1e-8 lose relative accuracy in Φ(b) − Φ(a). The error bar is
-// trustworthy only while the reported relative error is small (≤ ~10 %): on rare-event
+// intervals narrower than ~1e-8 lose relative accuracy in Φ(b) − Φ(a). On rare-event
 // integrands a few lattice points carry the mass, the shift means are heavy-tailed, and their
 // sample variance under-states the error (the verify study measured 3× at a reported 40 %, on
-// a d = 3 leaf of mass 2e-11; the estimate itself stays unbiased and converges with more
-// points). No point inside: probability 0 with error = ∞ (no information).
+// a d = 3 leaf of mass 2e-11; P8_d12, mass 5.1e-13, was reported 4.95e-15 ± 7.0e-15); the
+// estimate itself stays unbiased and converges with more points.
+//
+// Reliability rule (MassEstimate::reliability): the bar is kOk only when all hold —
+//  * some lattice point fell inside (else: probability 0, error ∞, kUnreliable);
+//  * the reported relative error (3σ) is at most kMaxTrustedRelativeError = 10 %;
+//  * every shift of the final rule has at least 20 effective points, ESS = (Σf)²/Σf² over its
+//    points (the far-tail sign: at default settings the cdf-cases whose bar failed had 1–12,
+//    those whose bar held ≥ 32).
+// A single merged interval (D = 1) is exact and kOk. `constellation prob` without --estimator
+// falls back to tilting when this rule says kUnreliable (mass_estimator.hpp,
+// estimate_probability).
 #pragma once
 
 #include <Eigen/Core>

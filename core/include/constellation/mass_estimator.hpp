@@ -12,8 +12,10 @@
 //             (error kind kUpperBound); the weights of the walk's bound-trials law.
 //
 // Every estimate carries its log-probability (finite far below the smallest double), an error
-// of a stated kind, and the work done. Estimators are stateless and thread-safe: randomness
-// comes from the RandomStream passed in, so results are reproducible per stream.
+// of a stated kind, whether that error can be trusted (`reliability`, with the reason when it
+// cannot; each estimator states its rule in its header), and the work done. Estimators are
+// stateless and thread-safe: randomness comes from the RandomStream passed in, so results are
+// reproducible per stream.
 //
 // Example:
 //   auto est = make_mass_estimator("genz", {.samples = 20000});
@@ -51,6 +53,23 @@ enum class MassStatus {
 };
 std::string_view to_string(MassStatus s);
 
+// Whether the error bar of an estimate holds (docs/design.md §4). The estimate itself may still
+// be unbiased; kUnreliable says that `error` is known not to bound its actual error, so no
+// caller may read it as a confidence interval. The rule is each estimator's, stated in its
+// header: exact methods and certified bounds are always kOk; sampling methods are kUnreliable
+// when nothing was hit, when the reported relative error exceeds kMaxTrustedRelativeError (the
+// regime where the sample variance of a rare-event integrand under-states the error), or on a
+// method-specific sign (genz: a heavy-tailed integrand; tilting: weights not certified).
+enum class Reliability {
+  kOk,
+  kUnreliable,
+};
+std::string_view to_string(Reliability r);
+
+// Above this reported relative error a sampled error bar is not trusted (genz's documented
+// domain, measured by the verify study: 3× under-stated at a reported 40 %).
+inline constexpr double kMaxTrustedRelativeError = 0.1;
+
 struct MassEstimate {
   MassStatus status = MassStatus::kOk;
   double probability = 0.0;
@@ -68,13 +87,22 @@ struct MassEstimate {
   // Which computation path an estimator with several took (exact-2d: "owens-t", "log-quadrature"
   // or "interval"); empty when there is only one. Points to a string literal.
   std::string_view path{};
+  // Whether `error` holds, and why not (a string literal; empty when kOk).
+  Reliability reliability = Reliability::kOk;
+  std::string_view reliability_reason{};
+  bool reliable() const { return reliability == Reliability::kOk; }
+  void mark_unreliable(std::string_view why) {
+    reliability = Reliability::kUnreliable;
+    reliability_reason = why;
+  }
 };
 
 struct EstimatorOptions {
   std::int64_t samples = 20000;  // points per estimate (MC draws; QMC points over all shifts)
   int randomizations = 10;       // QMC random shifts (genz)
   // Requested accuracy (0 = none): estimators that support it (genz, mc) start with `samples`
-  // points and double them until error ≤ max(abs_error, rel_error · probability) or
+  // points and grow them (mc doubles; genz predicts the size, genz.hpp) until
+  // error ≤ max(abs_error, rel_error · probability) or
   // max_samples is reached. Without a request, exactly `samples` points are used.
   double abs_error = 0.0;
   double rel_error = 0.0;
@@ -143,5 +171,22 @@ std::vector<MassEstimatorInfo> mass_estimator_descriptions();
 //                            (`bounds` true) tilting-bound for d ≥ 3.
 std::string default_mass_estimator(int d);
 std::string default_tree_estimator(int d, bool bounds = false);
+
+// One mass as `constellation prob` and Python's prob() report it. With a named estimator, its
+// estimate. Without one (empty name), the default for the case (default_mass_estimator, mc for
+// a semidefinite covariance); when that estimate's bar does not hold (kUnreliable), tilting's
+// estimate replaces it (its weights are bounded by the certified exp(ψ*), so its bar holds in
+// the far tails and m > d cases where genz's fails), `fallback_from` names the replaced
+// estimator and `replaced` keeps its estimate. The tilting estimate is reported even if it is
+// itself kUnreliable (it then says so). Randomness: one stream, the default estimator first.
+struct ProbEstimate {
+  MassEstimate estimate;
+  std::string estimator;      // the estimator whose numbers `estimate` holds
+  std::string fallback_from;  // empty unless a fallback happened
+  MassEstimate replaced;      // the fallen-back-from estimate (meaningful with fallback_from)
+};
+ProbEstimate estimate_probability(const Gaussian& g, const LinearConstraints& region,
+                                  std::string_view name, const EstimatorOptions& options,
+                                  RandomStream& rng);
 
 }  // namespace constellation

@@ -4,6 +4,9 @@
 // standard error sqrt(p̃(1 − p̃)/n) with p̃ = p̂ clamped to [1/n, 1 − 1/n] (so that 0 or n hits still
 // report the resolution 1/n instead of a zero error). With an error target the sample is doubled
 // until the standard error meets it. Relative error grows like 1/√(n p): sanity checks only.
+// Reliability rule (MassEstimate::reliability): kUnreliable with no hit (the resolution 1/n is
+// no bar) or a relative error above 10 % (fewer than ~100 hits, where the binomial standard
+// error's normal approximation fails); kOk otherwise.
 #pragma once
 
 #include <memory>

@@ -73,6 +73,13 @@
 //    P9 (m = d(d − 1)/2) at d = 5, 10 and the far-tail triangles P5/P5b are reproduced within
 //    their estimated relative errors; coverage of the reported errors is checked over seeds.
 //
+// Reliability rule (MassEstimate::reliability). Every weight lies in [0, U], U = exp(ψ*) (the
+// bound above), so Var w ≤ ℓ (U − ℓ) and the relative standard error is at most
+// √((U/ℓ − 1)/n): a certified bar, not only a sample one. The estimate is kOk unless a weight
+// exceeded U (the saddle point is not the minimax one), every proposal died, the reported
+// relative error exceeds 10 %, or that certified worst case √((U/ℓ̂ − 1)/n) exceeds 10 %.
+// tilting-bound is a certified bound (kUpperBound) and always kOk.
+//
 // Warm starts. A child region differs from its parent by one row. The set-up (a TiltingSetup,
 // also a WarmStart) keeps the saddle point; for a child with the same Gaussian, Newton starts
 // from the parent's point mapped through white coordinates (z* = Q_parentᵀ y*, then
