@@ -885,6 +885,7 @@ def section_estimators(R, suites, ext_dir):
                   + ("; …" if len(e.errors) > 5 else ""))
             R.add()
     section_external(R, ext_dir)
+    section_reliability(R, ext_dir)
     section_genz_convergence(R, ext_dir)
 
 
@@ -913,6 +914,32 @@ def section_genz_convergence(R, ext_dir):
         R.add("reports/estimators/genz_convergence.json is missing (scripts/genz_convergence "
               "did not run).")
         R.add()
+
+
+def section_reliability(R, ext_dir):
+    """The reliability status of every estimate on the reference cases (scripts/reliability_table)."""
+    R.add("### Reliability of the error bars on the reference cases")
+    R.add()
+    doc = load_json(os.path.join(ext_dir, "reliability.json"))
+    if not doc or "rows" not in doc:
+        R.add("reports/estimators/reliability.json is missing (scripts/reliability_table did not run).")
+        R.add()
+        return
+    R.add(f"`scripts/reliability_table` (seed {doc.get('seed')}): {doc['estimates']} estimates "
+          f"(`prob` by default and with `--estimator genz|tilting|mc`) on datasets/cdf-cases; "
+          f"{doc['ok']} say `ok`; **{doc['ok_but_bar_fails']}** say `ok` while their bar misses the "
+          f"exact reference (bar: 1× a 3σ error, 3× a standard error); "
+          f"{doc['unreliable_bar_fails']} bars that miss say `unreliable`; the default fell back "
+          f"to tilting {doc['fallbacks']} times. Rows that are `unreliable` or fell back:")
+    R.add()
+    trows = [[r["case"], r["d"], r["requested"], r["estimator"], r["fallback_from"] or "",
+              fmt_num(r["reference"], 6), fmt_num(r["probability"], 6), fmt_num(r["error"], 3),
+              "yes" if r["bar_holds"] else "**no**", r["reliability"],
+              (r["reliability_reason"] or "")[:60]]
+             for r in doc["rows"] if r["reliability"] != "ok" or r["fallback_from"]]
+    R.add(table(["case", "d", "asked", "estimator", "fallback from", "reference", "estimate",
+                 "error", "bar holds", "reliability", "reason"], trows))
+    R.add()
 
 
 def section_external(R, ext_dir):
