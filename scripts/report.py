@@ -885,6 +885,61 @@ def section_estimators(R, suites, ext_dir):
                   + ("; …" if len(e.errors) > 5 else ""))
             R.add()
     section_external(R, ext_dir)
+    section_reliability(R, ext_dir)
+    section_genz_convergence(R, ext_dir)
+
+
+def section_genz_convergence(R, ext_dir):
+    """Error against point count of genz on the reference cases (scripts/genz_convergence)."""
+    R.add("### genz: convergence against point count")
+    R.add()
+    found = False
+    for path in sorted(glob.glob(os.path.join(ext_dir, "genz_convergence*.json"))):
+        doc = load_json(path)
+        if not doc or "slopes" not in doc:
+            continue
+        found = True
+        csv_path = os.path.splitext(path)[0] + ".csv"
+        label = doc.get("label", "genz")
+        R.add(f"Variant `{label}` ({doc.get('repeats')} seeds per point, "
+              f"{doc.get('randomizations')} shifts; `{os.path.relpath(csv_path, ROOT)}`, figure "
+              f"`{os.path.relpath(os.path.splitext(path)[0] + '.png', ROOT)}`): least-squares slope "
+              f"of log RMSE (against the exact reference, over seeds) on log N; plain Monte Carlo "
+              f"is −0.5.")
+        R.add()
+        R.add(table(["case", "d", "m", "slope"],
+                    [[k, v["d"], v["m"], f"{v['slope']:.2f}"] for k, v in doc["slopes"].items()]))
+        R.add()
+    if not found:
+        R.add("reports/estimators/genz_convergence.json is missing (scripts/genz_convergence "
+              "did not run).")
+        R.add()
+
+
+def section_reliability(R, ext_dir):
+    """The reliability status of every estimate on the reference cases (scripts/reliability_table)."""
+    R.add("### Reliability of the error bars on the reference cases")
+    R.add()
+    doc = load_json(os.path.join(ext_dir, "reliability.json"))
+    if not doc or "rows" not in doc:
+        R.add("reports/estimators/reliability.json is missing (scripts/reliability_table did not run).")
+        R.add()
+        return
+    R.add(f"`scripts/reliability_table` (seed {doc.get('seed')}): {doc['estimates']} estimates "
+          f"(`prob` by default and with `--estimator genz|tilting|mc`) on datasets/cdf-cases; "
+          f"{doc['ok']} say `ok`; **{doc['ok_but_bar_fails']}** say `ok` while their bar misses the "
+          f"exact reference (bar: 1× a 3σ error, 3× a standard error); "
+          f"{doc['unreliable_bar_fails']} bars that miss say `unreliable`; the default fell back "
+          f"to tilting {doc['fallbacks']} times. Rows that are `unreliable` or fell back:")
+    R.add()
+    trows = [[r["case"], r["d"], r["requested"], r["estimator"], r["fallback_from"] or "",
+              fmt_num(r["reference"], 6), fmt_num(r["probability"], 6), fmt_num(r["error"], 3),
+              "yes" if r["bar_holds"] else "**no**", r["reliability"],
+              (r["reliability_reason"] or "")[:60]]
+             for r in doc["rows"] if r["reliability"] != "ok" or r["fallback_from"]]
+    R.add(table(["case", "d", "asked", "estimator", "fallback from", "reference", "estimate",
+                 "error", "bar holds", "reliability", "reason"], trows))
+    R.add()
 
 
 def section_external(R, ext_dir):
@@ -935,9 +990,10 @@ def section_external(R, ext_dir):
                          + [fmt_num(r.get(f"{p}_probability"), 10) for p in peers]
                          + [f"{r['genz_cpu_seconds'] * 1e3:.3g}"]
                          + [f"{(r.get(f'{p}_cpu_seconds') or float('nan')) * 1e3:.3g}" for p in peers]
-                         + [f"{r.get('speed_ratio_cpu', float('nan')):.3g}"])
+                         + [f"{r.get('speed_ratio_cpu', float('nan')):.3g}",
+                            r.get("genz_reliability", "not recorded")])
         R.add(table(["case", "d", "m", "abseps", "reference", "genz"] + peers + ["genz ms"]
-                    + [f"{p} ms" for p in peers] + ["ratio"], trows))
+                    + [f"{p} ms" for p in peers] + ["ratio", "genz reliability"], trows))
         R.add()
         if "median_speed_ratio_cpu" in doc:
             R.headline.append(f"genz vs R mvtnorm on m > d polytopes at equal requested error: "
