@@ -945,7 +945,10 @@ def section_reliability(R, ext_dir):
 def section_external(R, ext_dir):
     R.add("### Side by side with R mvtnorm and SciPy")
     R.add()
-    docs = {os.path.basename(p): load_json(p) for p in sorted(glob.glob(os.path.join(ext_dir, "*.json")))}
+    # the side-by-sides only (compare_*.json); the folder also holds the reliability table and
+    # the genz convergence study, which have sections of their own
+    docs = {os.path.basename(p): load_json(p)
+            for p in sorted(glob.glob(os.path.join(ext_dir, "compare_*.json")))}
     docs = {k: v for k, v in docs.items() if v}
     if not docs:
         R.add("reports/estimators/ holds no results (scripts/compare_estimators did not run, or "
