@@ -11,13 +11,8 @@
 using namespace constellation;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const auto path = fuzz::write_input(data, size, ".nnet");
-  std::optional<Network> net;
-  try {
-    net.emplace(load_network(path));
-  } catch (const InvalidInput&) {
-    return 0;
-  }
+  const std::optional<Network> net = fuzz::load_network_or_reject(data, size, ".nnet");
+  if (!net) return 0;
   FUZZ_CHECK(net->num_layers() >= 1 && net->input_size() >= 1 && net->output_size() >= 1);
   FUZZ_CHECK(net->input_domain().has_value());
   const InputDomain& dom = *net->input_domain();

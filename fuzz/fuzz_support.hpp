@@ -13,10 +13,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "constellation/error.hpp"
 #include "constellation/network.hpp"
+#include "constellation/network_io.hpp"
 
 namespace constellation::fuzz {
 
@@ -40,6 +43,18 @@ inline std::filesystem::path write_input(const std::uint8_t* data, std::size_t s
   std::ofstream out(p, std::ios::binary | std::ios::trunc);
   out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   return p;
+}
+
+// The bytes loaded as a network file of the given extension, or nothing when the loader rejects
+// them with InvalidInput (the documented error); any other exception escapes and is a finding.
+inline std::optional<Network> load_network_or_reject(const std::uint8_t* data, std::size_t size,
+                                                     const std::string& extension) {
+  const auto path = write_input(data, size, extension);
+  try {
+    return load_network(path);
+  } catch (const InvalidInput&) {
+    return std::nullopt;
+  }
 }
 
 // A double of moderate magnitude: a signed 16-bit mantissa times 2^e, e in [−12, 12], or one of
