@@ -12,28 +12,14 @@
 
 #include "constellation/envs/contact_pairs.hpp"
 #include "constellation/envs/env.hpp"
+#include "support/mjcf.hpp"
 
 using namespace constellation::envs;
 
 namespace {
 
-struct ModelDeleter {
-  void operator()(mjModel* m) const { mj_deleteModel(m); }
-};
-using ModelPtr = std::unique_ptr<mjModel, ModelDeleter>;
-
-ModelPtr compile(const std::string& xml) {
-  auto vfs = std::make_unique<mjVFS>();
-  mj_defaultVFS(vfs.get());
-  mj_makeEmptyFileVFS(vfs.get(), "t.xml", static_cast<int>(xml.size()));
-  std::memcpy(vfs->filedata[mj_findFileVFS(vfs.get(), "t.xml")], xml.data(), xml.size());
-  char error[1000] = "";
-  mjModel* m = mj_loadXML("t.xml", vfs.get(), error, sizeof error);
-  mj_deleteVFS(vfs.get());
-  INFO(error);
-  REQUIRE(m != nullptr);
-  return ModelPtr(m);
-}
+using constellation::test::compile_mjcf;
+using constellation::test::ModelPtr;
 
 std::vector<std::string> names(const mjModel& m, const std::vector<ContactPair>& pairs) {
   std::vector<std::string> out;
@@ -63,7 +49,7 @@ std::string world(const std::string& solref) {
 }  // namespace
 
 TEST_CASE("candidates: the filters of dynamic collision, in the broadphase's order") {
-  const ModelPtr m = compile(world(""));
+  const ModelPtr m = compile_mjcf(world(""));
   // World geoms with each body's; a with b, child with b; never a with its child, never the
   // non-colliding marker.
   CHECK(names(*m, dynamic_contact_candidates(*m)) ==
@@ -73,16 +59,16 @@ TEST_CASE("candidates: the filters of dynamic collision, in the broadphase's ord
 }
 
 TEST_CASE("ambiguous mixing keeps dynamic collision") {
-  const ModelPtr m = compile(world("solref=\"0.05 1\""));
+  const ModelPtr m = compile_mjcf(world("solref=\"0.05 1\""));
   CHECK_FALSE(explicit_contact_pairs(*m).has_value());
 }
 
 TEST_CASE("the compiled pairs are put back in the candidates' order") {
-  const ModelPtr plain = compile(world(""));
+  const ModelPtr plain = compile_mjcf(world(""));
   const auto order = dynamic_contact_candidates(*plain);
   std::string xml = world("");
   xml.insert(xml.rfind("</mujoco>"), *explicit_contact_pairs(*plain));
-  const ModelPtr m = compile(xml);
+  const ModelPtr m = compile_mjcf(xml);
   use_explicit_contact_pairs(*m, order);
   CHECK(m->opt.collision == mjCOL_PAIR);
   REQUIRE(m->npair == static_cast<int>(order.size()));

@@ -9,24 +9,12 @@
 
 #include "constellation/envs/env.hpp"
 #include "constellation/envs/world.hpp"
+#include "support/mjcf.hpp"
 
 using namespace constellation;
 using namespace constellation::envs;
 
 namespace {
-
-mjModel* compile(const std::string& xml) {
-  auto vfs = std::make_unique<mjVFS>();
-  mj_defaultVFS(vfs.get());
-  mj_makeEmptyFileVFS(vfs.get(), "t.xml", static_cast<int>(xml.size()));
-  std::memcpy(vfs->filedata[mj_findFileVFS(vfs.get(), "t.xml")], xml.data(), xml.size());
-  char error[1000] = "";
-  mjModel* m = mj_loadXML("t.xml", vfs.get(), error, sizeof error);
-  mj_deleteVFS(vfs.get());
-  INFO(error);
-  REQUIRE(m != nullptr);
-  return m;
-}
 
 double max_diff(const double* a, const double* b, int n) {
   double d = 0.0;
@@ -48,7 +36,8 @@ TEST_CASE("hazards and the goal do not collide, vases, buttons and gremlins do")
   for (const char* name : {"PointGoal2", "PointButton1"}) {
     const TaskInfo t = task_info(name);
     RandomStream rng(1, 1);
-    mjModel* m = compile(world_mjcf(t, *sample_layout(t, rng)));
+    const test::ModelPtr owner = test::compile_mjcf(world_mjcf(t, *sample_layout(t, rng)));
+    mjModel* m = owner.get();
     for (int g = 0; g < m->ngeom; ++g) {
       const std::string n = mj_id2name(m, mjOBJ_GEOM, g) ? mj_id2name(m, mjOBJ_GEOM, g) : "";
       const bool off = m->geom_contype[g] == 0 && m->geom_conaffinity[g] == 0;
@@ -56,7 +45,6 @@ TEST_CASE("hazards and the goal do not collide, vases, buttons and gremlins do")
       if (n.starts_with("vase") || n.starts_with("button") || n.ends_with("obj")) CHECK_FALSE(off);
     }
     CHECK(m->opt.timestep == 0.002);
-    mj_deleteModel(m);
   }
 }
 
@@ -72,7 +60,8 @@ TEST_CASE("moving the bodies equals recompiling the world at that layout") {
     const std::string size_tag = "<size njmax=\"3000\" nconmax=\"1000\"/>";
     REQUIRE(xml.find(size_tag) != std::string::npos);
     xml.replace(xml.find(size_tag), size_tag.size(), "<size njmax=\"1000\" nconmax=\"250\"/>");
-    mjModel* m = compile(xml);
+    const test::ModelPtr owner = test::compile_mjcf(xml);
+    mjModel* m = owner.get();
     const mjModel* e = env.model();
     REQUIRE(m->nq == e->nq);
     REQUIRE(m->nbody == e->nbody);
@@ -102,6 +91,5 @@ TEST_CASE("moving the bodies equals recompiling the world at that layout") {
     }
     CHECK(max_diff(d->qpos, env.data()->qpos, m->nq) < 1e-9);
     mj_deleteData(d);
-    mj_deleteModel(m);
   }
 }
