@@ -1178,14 +1178,19 @@ double certified_log_bound(const Eigen::VectorXd& y, Eigen::VectorXd* mu, double
     }
     bound = std::max(psi, psi_tau + lift);
   }
-  double sup = kInf;
-  if (maximize_over_y(weighted_majorant(*s, y, tau_final), *mu, y, kMajorantIterations, &sup,
-                      &s->newton_iterations))
-    return std::max(bound, sup);
-  mu->setZero();
   double a, b;
   s->interval(0, y.data(), &a, &b);
-  return log_tn_mass(a, b);
+  const double untilted = log_tn_mass(a, b);
+  double sup = kInf;
+  if (maximize_over_y(weighted_majorant(*s, y, tau_final), *mu, y, kMajorantIterations, &sup,
+                      &s->newton_iterations) &&
+      std::max(bound, sup) <= untilted)
+    return std::max(bound, sup);
+  // The tilted certificate failed or is looser than the untilted one (an unconverged μ* can
+  // make the majorant's supremum astronomically loose): drop the tilt, which keeps the bound
+  // certified and the smaller of the two.
+  mu->setZero();
+  return untilted;
 }
 
 }  // namespace

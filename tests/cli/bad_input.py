@@ -407,7 +407,7 @@ CASES = [
          3, r"--mutate: unknown mutation 'bogus' \(known: child-probability-2pct"),
     # --- unknown subcommands and flags, missing arguments
     Case("unknown-subcommand", "unknown subcommand / flag", ["bogus"], 2,
-         r"unknown subcommand 'bogus' \(known: bounds, demo, env, eval"),
+         r"unknown subcommand 'bogus' \(known: bounds, demo, enumerate, env, eval"),
     Case("unknown-flag", "unknown subcommand / flag", ["eval", "{net}", "--input", "1,1",
                                                        "--bogus"], 2,
          r"The following argument was not expected: --bogus"),
