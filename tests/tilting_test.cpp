@@ -358,17 +358,26 @@ TEST_CASE("far tails below the smallest double stay finite and accurate in log s
 // Truth: x1 ≥ t0 is the first row, x2 − a0 x0 ≥ 1 + a1 x1 the second (the third is 3e6 σ away),
 // so P = ∫_{t ≥ t0} φ_σ(t) Φ̄((1 + a1 t) / (σ √(1 + a0²))) dt, by Gauss–Kronrod in log space
 // with the asymptotic series of log Φ̄ (z ≈ 32 767; terms to z⁻⁶, exact to rounding).
-TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapses an interval",
-          "[tilting]") {
-  const double var = 9.313225746154785e-10, sigma = std::sqrt(var);
-  const double a0 = 0.007872581481933594, a1 = -0.001231551170349121;
+namespace {
+
+// The fuzz finding's case: d = 3, σ² = 9.3e-10 I, a region about 33 000 σ out.
+constexpr double kFuzzVar = 9.313225746154785e-10;
+constexpr double kFuzzA0 = 0.007872581481933594, kFuzzA1 = -0.001231551170349121;
+std::shared_ptr<const TiltingSetup> fuzz_collapsed_interval_setup() {
   MatrixXd A(3, 3);
   A << -0.0, -0.04088592529296875, -0.0,  //
-      a0, a1, -1.0,                       //
-      -a0, -a1, 1.0;
+      kFuzzA0, kFuzzA1, -1.0,             //
+      -kFuzzA0, -kFuzzA1, 1.0;
   const VectorXd b = (VectorXd(3) << -0.0024971961975097656, -1.0, 92.0546875).finished();
-  const Gaussian g(VectorXd::Zero(3), var * MatrixXd::Identity(3, 3));
-  const LinearConstraints region = upper_rows(A, b);
+  const Gaussian g(VectorXd::Zero(3), kFuzzVar * MatrixXd::Identity(3, 3));
+  return prepare_tilting(g, upper_rows(A, b));
+}
+
+}  // namespace
+
+TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapses an interval",
+          "[tilting]") {
+  const double sigma = std::sqrt(kFuzzVar), a0 = kFuzzA0, a1 = kFuzzA1;
 
   const double t0 = 0.0024971961975097656 / 0.04088592529296875;
   auto log_upper_tail = [](double z) {  // log Φ̄(z), z ≫ 1
@@ -388,7 +397,7 @@ TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapse
   const double log_exact = L0 + std::log(integral);
   REQUIRE(log_exact < -5e8);
 
-  const auto s = prepare_tilting(g, region);
+  const auto s = fuzz_collapsed_interval_setup();
   REQUIRE(s);
   RandomStream rng(3, 3);
   const MassEstimate e = tilting_estimate(*s, 2000, rng);
@@ -403,15 +412,7 @@ TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapse
 // above the truth (it was within 1 nat before the homotopy skipped failed stages).
 TEST_CASE("fuzz finding: the certified bound is tight on the collapsed-interval case",
           "[tilting][!mayfail]") {
-  const double var = 9.313225746154785e-10;
-  const double a0 = 0.007872581481933594, a1 = -0.001231551170349121;
-  MatrixXd A(3, 3);
-  A << -0.0, -0.04088592529296875, -0.0,  //
-      a0, a1, -1.0,                       //
-      -a0, -a1, 1.0;
-  const VectorXd b = (VectorXd(3) << -0.0024971961975097656, -1.0, 92.0546875).finished();
-  const Gaussian g(VectorXd::Zero(3), var * MatrixXd::Identity(3, 3));
-  const auto s = prepare_tilting(g, upper_rows(A, b));
+  const auto s = fuzz_collapsed_interval_setup();
   REQUIRE(s);
   RandomStream rng(3, 3);
   const MassEstimate e = tilting_estimate(*s, 2000, rng);

@@ -764,6 +764,61 @@ Eigen::VectorXd TiltingSetup::interior_white_point() const {
   return rotation.transpose() * y_star;
 }
 
+namespace {
+
+// One side of group k's merged interval at y: the exact max (min) of the piece limits, or its
+// log-sum-exp smoothing with temperature τ, with the gradient weights and their covariance.
+double merged_limit(const TiltingSetup& s, int k, const Eigen::VectorXd& y, double tau,
+                    bool lower_side, std::vector<double>& val, Eigen::VectorXd& grad,
+                    Eigen::MatrixXd& cov, bool* one, int* piece) {
+  const int p0 = s.group_begin[k], p1 = s.group_begin[k + 1];
+  const Eigen::Map<const Eigen::VectorXd> yk(y.data(), k);
+  val.resize(p1 - p0);
+  const Eigen::VectorXd& lim = lower_side ? s.lower : s.upper;
+  const double sign = lower_side ? 1.0 : -1.0;  // soft-max of ℓ, or −soft-max of −υ
+  double best = -kInf;
+  int arg = -1, finite = 0;
+  for (int q = p0; q < p1; ++q) {
+    const double shift = k > 0 ? s.coef.row(q).head(k).dot(yk) : 0.0;
+    val[q - p0] = sign * (lim[q] - shift);
+    if (std::isfinite(val[q - p0])) {
+      ++finite;
+      if (val[q - p0] > best) {
+        best = val[q - p0];
+        arg = q;
+      }
+    }
+  }
+  grad.setZero(k);
+  *one = true;
+  *piece = arg;
+  if (arg < 0) return sign * best;  // ∓∞: no finite limit on this side
+  if (tau <= 0.0 || finite == 1) {
+    if (k > 0) grad = s.coef.row(arg).head(k).transpose();
+    return sign * best;
+  }
+  double sum = 0.0;
+  for (int q = p0; q < p1; ++q)
+    if (std::isfinite(val[q - p0])) sum += std::exp((val[q - p0] - best) / tau);
+  if (k > 0) cov.setZero(k, k);
+  double wmax = 0.0;
+  for (int q = p0; q < p1; ++q) {
+    if (!std::isfinite(val[q - p0])) continue;
+    const double w = std::exp((val[q - p0] - best) / tau) / sum;
+    wmax = std::max(wmax, w);
+    if (k > 0 && w > 0.0) {
+      const auto c = s.coef.row(q).head(k).transpose();
+      grad += w * c;
+      cov.noalias() += w * c * c.transpose();
+    }
+  }
+  *one = wmax == 1.0;
+  if (k > 0 && !*one) cov.noalias() -= grad * grad.transpose();
+  return sign * (best + tau * std::log(sum));
+}
+
+}  // namespace
+
 bool tilting_psi_system(const TiltingSetup& s, const Eigen::VectorXd& y, const Eigen::VectorXd& mu,
                         double* psi, Eigen::VectorXd* F, Eigen::MatrixXd* J, double smoothing) {
   const int r = s.pivots, p = r - 1;
@@ -776,59 +831,10 @@ bool tilting_psi_system(const TiltingSetup& s, const Eigen::VectorXd& y, const E
   Eigen::MatrixXd cov_a, cov_b;
   std::vector<double> val;
   for (int k = 0; k < r; ++k) {
-    const int p0 = s.group_begin[k], p1 = s.group_begin[k + 1];
-    const Eigen::Map<const Eigen::VectorXd> yk(y.data(), k);
-    val.resize(p1 - p0);
-    // One side of the merged interval: exact max (min) of the piece limits, or its log-sum-exp
-    // smoothing with temperature τ, with the gradient weights and their covariance.
-    auto side = [&](bool lower_side, Eigen::VectorXd& grad, Eigen::MatrixXd& cov, bool* one,
-                    int* piece) {
-      const Eigen::VectorXd& lim = lower_side ? s.lower : s.upper;
-      const double sign = lower_side ? 1.0 : -1.0;  // soft-max of ℓ, or −soft-max of −υ
-      double best = -kInf;
-      int arg = -1, finite = 0;
-      for (int q = p0; q < p1; ++q) {
-        const double shift = k > 0 ? s.coef.row(q).head(k).dot(yk) : 0.0;
-        val[q - p0] = sign * (lim[q] - shift);
-        if (std::isfinite(val[q - p0])) {
-          ++finite;
-          if (val[q - p0] > best) {
-            best = val[q - p0];
-            arg = q;
-          }
-        }
-      }
-      grad.setZero(k);
-      *one = true;
-      *piece = arg;
-      if (arg < 0) return sign * best;  // ∓∞: no finite limit on this side
-      if (tau <= 0.0 || finite == 1) {
-        if (k > 0) grad = s.coef.row(arg).head(k).transpose();
-        return sign * best;
-      }
-      double sum = 0.0;
-      for (int q = p0; q < p1; ++q)
-        if (std::isfinite(val[q - p0])) sum += std::exp((val[q - p0] - best) / tau);
-      if (k > 0) cov.setZero(k, k);
-      double wmax = 0.0;
-      for (int q = p0; q < p1; ++q) {
-        if (!std::isfinite(val[q - p0])) continue;
-        const double w = std::exp((val[q - p0] - best) / tau) / sum;
-        wmax = std::max(wmax, w);
-        if (k > 0 && w > 0.0) {
-          const auto c = s.coef.row(q).head(k).transpose();
-          grad += w * c;
-          cov.noalias() += w * c * c.transpose();
-        }
-      }
-      *one = wmax == 1.0;
-      if (k > 0 && !*one) cov.noalias() -= grad * grad.transpose();
-      return sign * (best + tau * std::log(sum));
-    };
     bool one_a, one_b;
     int ia, ib;
-    const double a = side(true, ra, cov_a, &one_a, &ia);
-    const double b = side(false, rb, cov_b, &one_b, &ib);
+    const double a = merged_limit(s, k, y, tau, true, val, ra, cov_a, &one_a, &ia);
+    const double b = merged_limit(s, k, y, tau, false, val, rb, cov_b, &one_b, &ib);
     if (!(a < b)) {
       if (psi) *psi = -kInf;
       return false;
