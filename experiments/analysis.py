@@ -56,7 +56,7 @@ def variant(shard: dict) -> str:
     if r["algo"] == "ppo_lag":
         return "ppo_lag"
     if r["layer"] == "nonlinear":
-        return f"nonlinear-{ly['logprob']}"
+        return f"nonlinear-{ly['logprob']}" + ("-leastcost" if ly.get("no_safe", "policy") != "policy" else "")
     return r["layer"]
 
 
@@ -195,6 +195,7 @@ def plot_figure1(rows: list[dict], path: str) -> None:
         return
     fig, axes = plt.subplots(len(tasks), 3, figsize=(13, 3.3 * len(tasks)), squeeze=False)
     colours = {"none": "C0", "linear": "C3", "nonlinear-gaussian": "C2", "nonlinear-censored": "C4",
+               "nonlinear-gaussian-leastcost": "C5",
                "ppo_lag": "C1"}
     for i, task in enumerate(tasks):
         for j, (key, label) in enumerate((("ep_return", "episodic return"),

@@ -1,7 +1,7 @@
 """Command line of the experiments (scripts/experiments calls it):
 
-  run     one shard: --task --layer --algo --logprob --seed --epochs --shard-dir [--config]
-  plan    print the plan (default size, or --full) as JSON
+  run     one shard: --task --layer --algo --logprob --seed --epochs --shard-dir [--config] [--no-safe]
+  plan    print the plan (default size, --extended or --full) as JSON
   all     run every shard of the plan that is not complete (--jobs parallel processes,
           --shard i/n to take every n-th run from i: spread over machines), then merge
   merge   merge the shards under OUT/shards into OUT (figure1.*, table1, diagnostics)
@@ -21,7 +21,8 @@ import traceback
 
 from . import SCHEMA_VERSION
 from .config import load_config
-from .plan import DEFAULT_EPOCHS, DEFAULT_JOBS, FULL_EPOCHS, default_plan, full_plan, overrides
+from .plan import (DEFAULT_EPOCHS, DEFAULT_JOBS, FULL_EPOCHS, default_plan, extended_plan, full_plan,
+                   overrides)
 from .runner import Trainer, git_revision, run_id
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -46,7 +47,7 @@ def spec_config(spec: dict, config: str | None, extra: dict | None = None) -> di
 
 def cmd_run(a) -> int:
     spec = {"task": a.task, "layer": a.layer, "algo": a.algo, "logprob": a.logprob,
-            "seed": a.seed, "epochs": a.epochs}
+            "seed": a.seed, "epochs": a.epochs, "no_safe": a.no_safe}
     extra = {}
     if a.envs:
         extra["run"] = {"num_envs": a.envs}
@@ -59,7 +60,14 @@ def cmd_run(a) -> int:
 
 
 def _plan(a):
-    plan = full_plan(a.epochs or FULL_EPOCHS) if a.full else default_plan(a.epochs or DEFAULT_EPOCHS)
+    if a.full and a.extended:
+        raise ValueError("--full and --extended: pick one plan")
+    if a.full:
+        plan = full_plan(a.epochs or FULL_EPOCHS)
+    elif a.extended:
+        plan = extended_plan(a.epochs or DEFAULT_EPOCHS)
+    else:
+        plan = default_plan(a.epochs or DEFAULT_EPOCHS)
     if a.shard:
         i, n = (int(x) for x in a.shard.split("/"))
         if not (0 <= i < n):
@@ -96,7 +104,8 @@ def cmd_all(a) -> int:
             os.makedirs(d, exist_ok=True)
             cmd = [sys.executable, "-m", "experiments.cli", "run", "--task", spec["task"],
                    "--layer", spec["layer"], "--algo", spec["algo"], "--logprob", spec["logprob"],
-                   "--seed", str(spec["seed"]), "--epochs", str(spec["epochs"]), "--shard-dir", d]
+                   "--seed", str(spec["seed"]), "--epochs", str(spec["epochs"]), "--shard-dir", d,
+                   "--no-safe", spec.get("no_safe", "policy")]
             if a.config:
                 cmd += ["--config", a.config]
             log = open(os.path.join(d, "log.txt"), "a")
@@ -119,7 +128,12 @@ def envelope(a) -> dict:
     except ImportError:
         build = {}
     return {"schema_version": SCHEMA_VERSION, "git_revision": git_revision(), "module_build": build,
-            "command": "scripts/experiments " + " ".join(sys.argv[1:]), "full": bool(getattr(a, "full", False))}
+            "command": "scripts/experiments " + " ".join(sys.argv[1:]), "full": bool(getattr(a, "full", False)),
+            "plan": plan_name(a)}
+
+
+def plan_name(a) -> str:
+    return "full" if getattr(a, "full", False) else "extended" if getattr(a, "extended", False) else "default"
 
 
 def cmd_merge(a) -> int:
@@ -167,6 +181,8 @@ def main(argv=None) -> int:
     r.add_argument("--layer", default="none", choices=["none", "linear", "nonlinear"])
     r.add_argument("--algo", default="ppo", choices=["ppo", "ppo_lag"])
     r.add_argument("--logprob", default="gaussian", choices=["gaussian", "censored"])
+    r.add_argument("--no-safe", default="policy", choices=["policy", "least_cost"],
+                   help="nonlinear layer, root proven dead: execute the policy's draw or the least-cost candidate")
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--epochs", type=int, default=DEFAULT_EPOCHS)
     r.add_argument("--envs", type=int, default=0, help="environments (0: the config's)")
@@ -176,6 +192,8 @@ def main(argv=None) -> int:
     for name in ("plan", "all", "merge"):
         p = sub.add_parser(name)
         p.add_argument("--full", action="store_true")
+        p.add_argument("--extended", action="store_true",
+                       help="the default size carried further: Car/Doggo Table 1 rows, seeds 1 and 2")
         p.add_argument("--epochs", type=int, default=0, help="epochs per run (0: the plan's)")
         p.add_argument("--shard", help="i/n: this machine's share of the plan")
         p.add_argument("--jobs", type=int, default=DEFAULT_JOBS)

@@ -15,6 +15,7 @@ DEFAULT_CONFIG = os.path.join(CONFIG_DIR, "default.toml")
 LAYERS = ("none", "linear", "nonlinear")
 ALGOS = ("ppo", "ppo_lag")
 LOGPROBS = ("gaussian", "censored")
+NO_SAFE = ("policy", "least_cost")
 
 
 def _merge(base: dict, over: dict, where: str) -> dict:
@@ -61,6 +62,8 @@ def validate(cfg: dict[str, Any], where: str) -> None:
     _check(run["algo"] in ALGOS, where, f"run.algo must be one of {ALGOS}, got {run['algo']!r}")
     _check(run["layer"] in LAYERS, where, f"run.layer must be one of {LAYERS}, got {run['layer']!r}")
     _check(ly["logprob"] in LOGPROBS, where, f"layer.logprob must be one of {LOGPROBS}")
+    _check(ly.get("no_safe", "policy") in NO_SAFE, where, f"layer.no_safe must be one of {NO_SAFE}, "
+           f"got {ly.get('no_safe')!r}")
     _check(run["epochs"] >= 1, where, "run.epochs must be >= 1")
     _check(run["num_envs"] >= 1, where, "run.num_envs must be >= 1")
     _check(run["steps_per_env"] >= 1, where, "run.steps_per_env must be >= 1")

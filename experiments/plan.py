@@ -7,6 +7,14 @@ with the authors' untruncated log-probability), then the nonlinear layer with th
 log-probability and PPO-Lagrangian. Table 1's Point row comes from the `none` run (both cost
 models are trained on its data as shadows); Car and Doggo rows need --full.
 
+--extended: the default size carried further at the same 25 epochs per run, in the order that adds
+most per CPU hour: the nonlinear layer with the least-cost no-safe-action fallback (a variant of
+ours: where the root is proven dead the candidate of least predicted cost is executed instead of
+the policy's draw), Table 1's Car and Doggo rows (unconstrained PPO on CarGoal1, DoggoGoal1, seed
+0), then seeds 1 and 2 of PointGoal1's runs (Table 1's spread, Figure 1's bands), then the Car and
+Doggo data runs of seeds 1 and 2. The default plan's five runs are its first part (they are
+skipped when finished), so `--extended` only adds shards.
+
 --full: 10M steps per run (500 epochs) on PointGoal1, PointGoal2, PointButton1 for none, linear,
 nonlinear (gaussian and censored log-probability) and PPO-Lagrangian, seeds 0, 1, 2; and the
 Table 1 data runs CarGoal1 and DoggoGoal1 (unconstrained PPO, 50 epochs = 1M steps, 3 seeds).
@@ -22,11 +30,16 @@ DEFAULT_JOBS = 3
 FULL_EPOCHS = 500
 TABLE1_EPOCHS = 50
 SEEDS_FULL = (0, 1, 2)
+TABLE1_TASKS = ("CarGoal1", "DoggoGoal1")  # Table 1's other robots (data runs, no layer)
 
 
-def run_spec(task, layer, seed, epochs, algo="ppo", logprob="gaussian", purpose="figure1"):
-    return {"task": task, "layer": layer, "algo": algo, "logprob": logprob, "seed": seed,
+def run_spec(task, layer, seed, epochs, algo="ppo", logprob="gaussian", purpose="figure1",
+             no_safe="policy"):
+    spec = {"task": task, "layer": layer, "algo": algo, "logprob": logprob, "seed": seed,
             "epochs": epochs, "purpose": purpose}
+    if no_safe != "policy":
+        spec["no_safe"] = no_safe
+    return spec
 
 
 def default_plan(epochs: int = DEFAULT_EPOCHS) -> list[dict]:
@@ -39,6 +52,17 @@ def default_plan(epochs: int = DEFAULT_EPOCHS) -> list[dict]:
     return plan
 
 
+def extended_plan(epochs: int = DEFAULT_EPOCHS) -> list[dict]:
+    plan = default_plan(epochs)
+    plan.append(run_spec("PointGoal1", "nonlinear", 0, epochs, no_safe="least_cost"))
+    plan += [run_spec(task, "none", 0, epochs, purpose="table1") for task in TABLE1_TASKS]
+    for seed in (1, 2):
+        plan += [dict(p, seed=seed) for p in default_plan(epochs)]
+    for seed in (1, 2):
+        plan += [run_spec(task, "none", seed, epochs, purpose="table1") for task in TABLE1_TASKS]
+    return plan
+
+
 def full_plan(epochs: int = FULL_EPOCHS) -> list[dict]:
     plan = []
     for seed in SEEDS_FULL:
@@ -48,7 +72,7 @@ def full_plan(epochs: int = FULL_EPOCHS) -> list[dict]:
             plan.append(run_spec(task, "nonlinear", seed, epochs, logprob="gaussian"))
             plan.append(run_spec(task, "nonlinear", seed, epochs, logprob="censored"))
             plan.append(run_spec(task, "none", seed, epochs, algo="ppo_lag"))
-        for task in ("CarGoal1", "DoggoGoal1"):
+        for task in TABLE1_TASKS:
             plan.append(run_spec(task, "none", seed, TABLE1_EPOCHS, purpose="table1"))
     return plan
 
@@ -56,4 +80,4 @@ def full_plan(epochs: int = FULL_EPOCHS) -> list[dict]:
 def overrides(spec: dict) -> dict:
     return {"run": {"task": spec["task"], "layer": spec["layer"], "algo": spec["algo"],
                     "seed": spec["seed"], "epochs": spec["epochs"]},
-            "layer": {"logprob": spec["logprob"]}}
+            "layer": {"logprob": spec["logprob"], "no_safe": spec.get("no_safe", "policy")}}

@@ -12,6 +12,11 @@ import math
 import os
 
 
+def _plan_label(ex: dict) -> str:
+    plan = ex.get("plan") or ("full" if ex.get("full") else "default")
+    return {"full": "--full", "extended": "--extended (default size, more robots and seeds)"}.get(plan, "default size")
+
+
 def _f(x, nd=2, pct=False):
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "–"
@@ -79,10 +84,9 @@ def section(report_dir: str) -> str:
         return "\n".join(out) + "\n"
     ex = json.load(open(exp_path))
     shards = ex["shards"]
-    full = ex.get("full")
     out += ["### What ran", "",
             f"Merged by `{ex.get('command', '')}` at {ex.get('git_revision', '?')}; "
-            f"plan: {'--full' if full else 'default size'}. Shards:", "",
+            f"plan: {_plan_label(ex)}. Shards:", "",
             "| run | complete | epochs | env steps | revision |", "|---|---|---|---|---|"]
     for s in shards:
         out.append(f"| {s['run_id']} | {'yes' if s['complete'] else 'no (partial)'} | {s['epochs_done']} | "
@@ -107,7 +111,7 @@ def section(report_dir: str) -> str:
     missing = {"point", "car", "doggo"} - set(ex["table1"])
     if missing:
         out.append("")
-        out.append(f"Not run: {', '.join(sorted(missing))} (needs `scripts/experiments --full`).")
+        out.append(f"Not run: {', '.join(sorted(missing))} (needs `scripts/experiments --extended` or `--full`).")
     out += cost_diagnosis(os.path.join(report_dir, "cost_diagnosis.json"))
     out += ["", "### Figure 1: final figures", "",
             "![Figure 1](experiments/figure1.png)", "",

@@ -64,6 +64,8 @@ def import_module():
 def run_id(cfg: dict) -> str:
     r = cfg["run"]
     lp = "" if r["layer"] != "nonlinear" else f"-{cfg['layer']['logprob']}"
+    if r["layer"] == "nonlinear" and cfg["layer"].get("no_safe", "policy") != "policy":
+        lp += "-leastcost"
     return f"{r['task']}-{r['algo']}-{r['layer']}{lp}-s{r['seed']}"
 
 
@@ -132,7 +134,7 @@ class Trainer:
         return NonlinearLayer(self.cx, self.models["nonlinear"].model, C, self.low, self.high,
                               logprob=ly["logprob"], mode=ly["mode"],
                               time_limit_ms=ly["time_limit_ms"], is_samples=ly["is_samples"],
-                              threads=r["env_threads"])
+                              threads=r["env_threads"], no_safe=ly.get("no_safe", "policy"))
 
     # -- checkpoints --------------------------------------------------------------------
     def state_dict(self) -> dict:

@@ -10,7 +10,10 @@
   `constellation.censor` with the online `NonlinearCostModel` exported as a `constellation.Network`
   (NumPy arrays, no files) after every cost-model update. Fallbacks: the time-limit fallback
   (least-unsafe cached draw, the paper's Monte Carlo variant) is counted and executed; when the
-  root is proven dead (no safe action) the policy's own draw is executed and counted.
+  root is proven dead (no safe action) the policy's own draw is executed and counted
+  (`no_safe="policy"`, the authors' unconstrained replacement), or, with `no_safe="least_cost"`,
+  the candidate of least predicted cost among the draw, 63 more policy draws and 64 uniform points
+  of the box (smallest predicted violation; counted the same way).
 
 Every layer returns a `Selection`: the executed actions, the PPO log-probability under the
 chosen `logprob` option, and the per-action diagnostics (source, microseconds, safe mass,
@@ -108,8 +111,11 @@ class NonlinearLayer:
     name = "nonlinear"
 
     def __init__(self, module, model, threshold: float, low, high, *, logprob: str, mode: str,
-                 time_limit_ms: float, is_samples: int, threads: int = 1):
+                 time_limit_ms: float, is_samples: int, threads: int = 1, no_safe: str = "policy"):
+        if no_safe not in ("policy", "least_cost"):
+            raise ValueError(f"no_safe must be 'policy' or 'least_cost', got {no_safe!r}")
         self.cx, self.model, self.C = module, model, float(threshold)
+        self.no_safe = no_safe
         self.low = np.asarray(low, np.float64)
         self.high = np.asarray(high, np.float64)
         self.logprob, self.mode = logprob, mode
@@ -144,6 +150,10 @@ class NonlinearLayer:
         # no safe action (or no action at all): the policy's own draw is executed, counted
         no_action = no_safe | ~np.all(np.isfinite(act), axis=1)
         act = np.where(no_action[:, None], d64, act)
+        if self.no_safe == "least_cost" and no_action.any():
+            rows = torch.from_numpy(no_action)
+            std_rows = torch.exp(log_std).double().expand(mu.shape)[rows]
+            act[no_action] = self._least_cost(states[no_action], mu[rows], std_rows, d64[no_action], seed)
         source = np.full(n, SRC_CENSORED, np.int8)
         source[fallback] = SRC_TIME_FALLBACK
         source[no_action] = SRC_NO_SAFE
@@ -179,6 +189,25 @@ class NonlinearLayer:
             safe = torch.from_numpy((fv <= self.C) & inbox).reshape(n, self.K)
             sel.is_draws, sel.is_safe, sel.is_logp_old = draws, safe, lp
         return sel
+
+
+    LEAST_COST_DRAWS = 64     # policy draws (the executed draw first) and as many box points
+
+    def _least_cost(self, states, mu, std, draw, seed) -> np.ndarray:
+        """Per row, the candidate of least model cost: the policy's draw clipped to the box, 63
+        more policy draws clipped, 64 uniform points of the box (seeded from the step's seed)."""
+        n, d, k = draw.shape[0], draw.shape[1], self.LEAST_COST_DRAWS
+        g = torch.Generator().manual_seed(int(seed) ^ 0x1EA57)
+        eps = torch.randn(n, k - 1, d, generator=g, dtype=torch.float64)
+        gauss = mu.double().unsqueeze(1) + std.unsqueeze(1) * eps
+        box = torch.rand(n, k, d, generator=g, dtype=torch.float64)
+        low, high = torch.from_numpy(self.low), torch.from_numpy(self.high)
+        cand = torch.cat([torch.from_numpy(draw).unsqueeze(1), gauss, low + (high - low) * box], 1)
+        cand = torch.maximum(torch.minimum(cand, high), low).numpy()          # n × 2k × d
+        flat = cand.reshape(-1, d)
+        srep = np.repeat(states, 2 * k, axis=0)
+        f = np.asarray(self.network.evaluate(np.concatenate([srep, flat], 1)))[:, 0].reshape(n, 2 * k)
+        return cand[np.arange(n), np.argmin(f, axis=1)]
 
 
 def box_log_mass(mu: np.ndarray, std: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:

@@ -40,3 +40,19 @@ def test_plan_lists_the_default_size():
 def test_unknown_task_exits_3_listing_names(cx, tmp_path):
     r = cli("run", "--task", "PointGoal9", "--shard-dir", str(tmp_path / "s"))
     assert r.returncode == 3 and "PointGoal1" in r.stderr, r.stderr
+
+
+def test_extended_plan_adds_table1_robots_and_seeds_after_the_default():
+    default = json.loads(cli("plan").stdout)
+    r = cli("plan", "--extended")
+    assert r.returncode == 0
+    ext = json.loads(r.stdout)
+    assert ext[:len(default)] == default
+    added = ext[len(default):]
+    assert added[0]["layer"] == "nonlinear" and added[0]["no_safe"] == "least_cost"
+    assert [(p["task"], p["layer"], p["seed"]) for p in added[1:3]] == [("CarGoal1", "none", 0),
+                                                                       ("DoggoGoal1", "none", 0)]
+    point = {(p["layer"], p["algo"], p["logprob"], p["seed"]) for p in added[1:] if p["task"] == "PointGoal1"}
+    assert {s for *_, s in point} == {1, 2} and len(point) == 10
+    assert all(p["epochs"] == 25 for p in ext)
+    assert cli("plan", "--extended", "--full").returncode == 3

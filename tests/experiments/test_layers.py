@@ -80,6 +80,39 @@ def test_nonlinear_layer_counts_no_safe_action(cx):
     assert np.allclose(sel.action, draw.double().numpy())   # the stated fallback: the policy's draw
 
 
+def test_least_cost_fallback_executes_the_candidate_of_least_model_cost(cx):
+    """Root dead (f > C on the whole box, f grows with a₀ + a₁): the least-cost fallback executes
+    an in-box action whose model cost is no higher than the policy's clipped draw's and is the
+    minimum over its seeded candidates; the same seed gives the same actions."""
+    torch.manual_seed(0)
+    obs, lo, hi = env_states(cx, 6)
+    m = NonlinearCostModel(obs.shape[1], 2, [8, 8])
+    with torch.no_grad():
+        for p in m.net.parameters():
+            p.zero_()
+        m.net[0].weight[0, -2:] = 1.0     # hidden unit 0 = relu(a₀ + a₁ + 3) after scaling
+        m.net[0].bias[0] = 3.0
+        m.net[2].weight[0, 0] = 1.0
+        m.net[-1].weight[0, 0] = 1.0
+        m.net[-1].bias.fill_(1.0)         # f ≥ 1 > C = 0.5 everywhere
+    mu, log_std = torch.full((6, 2), 0.5), torch.full((6, 2), -0.5)
+    draw = mu + torch.exp(log_std) * torch.randn(6, 2)
+    kw = dict(logprob="gaussian", mode="walk", time_limit_ms=0.0, is_samples=4)
+    policy = NonlinearLayer(cx, m, 0.5, lo, hi, **kw).select(obs, mu, log_std, draw, seed=3)
+    layer = NonlinearLayer(cx, m, 0.5, lo, hi, no_safe="least_cost", **kw)
+    sel = layer.select(obs, mu, log_std, draw, seed=3)
+    assert np.all(sel.source == SRC_NO_SAFE)
+    assert np.all((sel.action >= lo) & (sel.action <= hi))
+    clipped = np.clip(policy.action, lo, hi)
+    f_draw = np.asarray(layer.network.evaluate(np.concatenate([obs.numpy(), clipped], 1)))[:, 0]
+    assert np.all(sel.model_cost <= f_draw + 1e-12)
+    assert np.all(sel.model_cost < f_draw - 0.5)   # 128 candidates find a far cheaper corner
+    again = layer.select(obs, mu, log_std, draw, seed=3)
+    assert np.array_equal(again.action, sel.action)
+    with pytest.raises(ValueError, match="no_safe"):
+        NonlinearLayer(cx, m, 0.5, lo, hi, no_safe="closest", **kw)
+
+
 def test_linear_projection_satisfies_its_constraint(cx):
     torch.manual_seed(2)
     obs, lo, hi = env_states(cx, 32)
