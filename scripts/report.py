@@ -1214,6 +1214,20 @@ def section_primitives(R, suites):
 
 # --- region enumeration --------------------------------------------------------------------
 
+def scaling_note(runs):
+    """The measured 1 → 2 thread speed-up (median wall times), stated with the load it ran at."""
+    if 1 not in runs or 2 not in runs:
+        return ""
+    med = {t: sorted(r["seconds"] for r in runs[t])[len(runs[t]) // 2] for t in (1, 2)}
+    cpu = {t: sorted(r.get("cpu_seconds", float("nan")) for r in runs[t])[len(runs[t]) // 2]
+           for t in (1, 2)}
+    load = max(r.get("load_average_1min") or 0.0 for t in (1, 2) for r in runs[t])
+    quiet = "an otherwise idle machine" if load < 1.0 else f"a shared machine (load up to {load:.1f})"
+    return (f" Measured on {quiet}: 2 threads take {med[2]:.3g} s against {med[1]:.3g} s "
+            f"(×{med[1] / med[2]:.2f}), with {cpu[2]:.3g} s against {cpu[1]:.3g} s of CPU time "
+            f"(parallel overhead {100 * (cpu[2] / cpu[1] - 1):+.0f} %).")
+
+
 def section_enumerate(R, enum_dir):
     """ACAS Xu 1-1 over property 1's box: `constellation enumerate` runs next to nnenum."""
     R.add("## Region enumeration: ACAS Xu against nnenum")
@@ -1233,10 +1247,9 @@ def section_enumerate(R, enum_dir):
           "units ρ ∈ [55947.691, 60760], θ, ψ ∈ [−π, π], v_own ∈ [1145, 1200], v_int ∈ [0, 60], "
           "without Gaussian masses (`enumerate.hpp`: star sets, box propagation, witness points, "
           "single-row Lagrangian bounds, one warm-started GLPK problem per depth-first task). "
-          "`seconds` is wall time, `cpu` the process's CPU time (all threads). The machine is "
-          "shared (other builds and experiments run at the same time: see the load column), so "
-          "wall times are upper bounds of the unloaded figures and thread scaling is not "
-          "measurable here beyond the per-run numbers shown.")
+          "`seconds` is wall time, `cpu` the process's CPU time (all threads); the load column "
+          "is the machine's 1-minute load average just before each run (2 cores: below 1 means "
+          "the run had the machine to itself).")
     R.add()
     rows = []
     if ref:
@@ -1278,12 +1291,7 @@ def section_enumerate(R, enum_dir):
         R.add(f"Parallel structure: {big['tasks']} depth-first tasks after the breadth-first "
               f"frontier; the largest holds {big['largest_task_regions']:,} of "
               f"{big['regions']:,} regions, so the tree allows a speed-up of up to "
-              f"×{big['regions'] / big['largest_task_regions']:.1f} from threads. The CPU time "
-              f"is the same at 1 and 2 threads (no parallel overhead); the wall time did not "
-              f"drop at 2 threads, most likely because the machine was saturated (1-minute load ≈ 21 on 2 "
-              f"cores, with higher-priority processes) and the kernel's autogroup scheduling "
-              f"(`/proc/sys/kernel/sched_autogroup_enabled` = 1) shares one CPU allotment among "
-              f"all threads of a session.")
+              f"×{big['regions'] / big['largest_task_regions']:.1f} from threads.{scaling_note(runs)}")
         R.add()
     one = runs.get(1, [None])[0]
     if one and one.get("layers"):
@@ -1306,6 +1314,107 @@ def section_enumerate(R, enum_dir):
           "(`scripts/enumerate_acasxu` writes the runs above); `bench_enumerate` times a sub-box "
           "and, on request, the full box.")
     R.add()
+
+
+# --- fresh-tree targets ---------------------------------------------------------------------
+
+SI = {"": 1.0, "k": 1e3, "M": 1e6, "G": 1e9, "m": 1e-3, "u": 1e-6, "n": 1e-9, "p": 1e-12}
+
+
+def read_fresh_runs(path):
+    """{(net, variant, level, mode): median µs} from Google Benchmark's console output of
+    `bench_censored --fresh-targets` (rows `fresh/NET/VARIANT/LEVEL/MODE/...` with the counter
+    `median_us`, SI-suffixed as the console prints it)."""
+    out = {}
+    if not os.path.exists(path):
+        return out
+    for line in open(path):
+        m = re.match(r"^fresh/([^/]+)/([^/]+)/([^/]+)/([^/]+)/\S*\s.*median_us=([0-9.eE+-]+)([kMGmunp]?)\b",
+                     line)
+        if m:
+            net, var, lv, mode, v, suf = m.groups()
+            out[(net, var, float(lv), mode)] = float(v) * SI[suf]
+    return out
+
+
+def fresh_verdicts(runs):
+    """The fresh-tree targets, each judged on every network of its size (the shipped one and the
+    seeded ones): rows (target, network, measured, verdict). `auto` is judged where the target
+    names it; elsewhere the best exact mode of the tree (walk, bound-trials, auto)."""
+    nets = sorted({(n, v) for n, v, _, _ in runs}, key=lambda nv: (int(nv[0].split("x")[0]), nv))
+    tree_modes = ("auto", "walk", "bound-trials")
+    rows = []
+
+    def best(net, var, lv):
+        got = [(runs[(net, var, lv, m)], m) for m in tree_modes if (net, var, lv, m) in runs]
+        return min(got) if got else None
+
+    def rej(net, var, lv):
+        return runs.get((net, var, lv, "rejection"))
+
+    def add(target, net, var, measured, ok):
+        rows.append((target, f"{net} {var}", measured, "**met**" if ok else "**missed**"))
+
+    for net, var in nets:
+        if net == "62x8x8x1":
+            for lv, lim in ((0.5, 20), (0.01, 50), (1e-5, 100)):
+                b = best(net, var, lv)
+                if b:
+                    add(f"62→8→8→1: ≤ {lim} µs at safe mass {lv:g}", net, var,
+                        f"{b[0]:.3g} µs ({b[1]}); auto {runs.get((net, var, lv, 'auto'), float('nan')):.3g}",
+                        b[0] <= lim)
+            a, r = runs.get((net, var, 0.5, "auto")), rej(net, var, 0.5)
+            if a and r:
+                add("62→8→8→1: auto ≤ 1.5× rejection at 0.5", net, var,
+                    f"×{a / r:.2f} ({a:.3g} vs {r:.3g} µs)", a <= 1.5 * r)
+        elif net == "68x64x64x1":
+            b = best(net, var, 0.01)
+            if b:
+                add("68→64→64→1: ≤ 150 µs at 1e-2", net, var, f"{b[0]:.3g} µs ({b[1]})", b[0] <= 150)
+            b, r = best(net, var, 1e-5), rej(net, var, 1e-5)
+            if b and r:
+                add("68→64→64→1: ≥ 20× faster than rejection at 1e-5", net, var,
+                    f"×{r / b[0]:.3g} ({b[1]} {b[0]:.3g} vs {r:.3g} µs)", r / b[0] >= 20)
+        else:
+            for lv in sorted({l for n, v, l, _ in runs if (n, v) == (net, var)}, reverse=True):
+                a, r = runs.get((net, var, lv, "auto")), rej(net, var, lv)
+                if not (a and r):
+                    continue
+                if lv >= 1e-2:
+                    add("d = 12: auto ≤ 1.5× rejection at safe mass ≥ 1e-2", net, var,
+                        f"{lv:g}: ×{a / r:.2f} ({a:.3g} vs {r:.3g} µs)", a <= 1.5 * r)
+                else:
+                    need = 10 if lv >= 1e-4 else 100
+                    add(f"d = 12: auto ≥ {need}× faster than rejection at {lv:g}", net, var,
+                        f"×{r / a:.3g} ({a:.3g} vs {r:.3g} µs)", r / a >= need)
+    return rows
+
+
+def section_fresh_targets(R, fresh_dir):
+    """The first action on a fresh tree (a new query per action, as a training loop pays it)."""
+    runs = {}
+    for name in ("d2.txt", "d12.txt"):
+        runs.update(read_fresh_runs(os.path.join(fresh_dir, name)))
+    R.add("## First action on a fresh tree: the training-loop targets")
+    R.add()
+    if not runs:
+        R.add("`bench_censored --fresh-targets` has not run (reports/bench/fresh-targets/).")
+        R.add()
+        return
+    R.add("Each cell is the median latency of the first action on a new query (a new sampler and "
+          "tree per action with its own streams, rejection side by side in the same process), on "
+          "three networks per size: the shipped one and two seeded ones with other states. "
+          "Raw runs, their load and the calibration of each safe-mass level are in "
+          "`reports/bench/fresh-targets/` (README there). Verdicts are per network: a target "
+          "holds only where every row says met. `auto` at d ≥ 3 uses its reproducible default "
+          "(rejection first, the tree after 10⁶ proposals), so there it is rejection's cost.")
+    R.add()
+    rows = fresh_verdicts(runs)
+    R.add(table(["target", "network", "measured (median)", "verdict"], rows))
+    R.add()
+    met = sum(r[3] == "**met**" for r in rows)
+    R.headline.append(f"Fresh-tree training-loop targets: **{met} of {len(rows)}** (target, network) "
+                      f"pairs met (d = 2 and d = 12, three networks each)")
 
 
 # --- verification --------------------------------------------------------------------------
@@ -1465,6 +1574,7 @@ def main():
     section_censored(R, suites)
     section_samplers(R, suites)
     section_primitives(R, suites)
+    section_fresh_targets(R, os.path.join(bench, "fresh-targets"))
     section_enumerate(R, os.path.join(reports, "enumerate"))
     section_verify(R, os.path.join(reports, "verify"), machine)
     section_compare(R, cmp_doc)
