@@ -98,6 +98,12 @@ class Batch:
     is_safe: torch.Tensor | None = None    # B × K bool, safe under the cost model
     is_logp_old: torch.Tensor | None = None  # B × K, log N_old of the draws
     log_p_safe_old: torch.Tensor | None = None  # B, the constellation's log P_old(safe | s)
+    # B bool, rows the actor learns from (None: all). False for actions that no law of the
+    # policy drew (the nonlinear layer's least-cost fallback): their density under the policy
+    # says nothing of how the policy chose them, and their tiny log-densities dominated the
+    # ratio and the KL estimate (measured: the KL early stop hit after one pass every epoch).
+    # The critics still learn from every row (they are the trajectory's values).
+    actor_mask: torch.Tensor | None = None
 
 
 @dataclass
@@ -141,6 +147,15 @@ class Lagrange:
         with torch.no_grad():
             self.raw.copy_(d["raw"])
         self.opt.load_state_dict(d["opt"])
+
+
+def _masked_mean(x: torch.Tensor, mask: torch.Tensor | None, idx: torch.Tensor) -> torch.Tensor:
+    """Mean of x over the rows of idx that `mask` keeps (all rows when mask is None); 0 when the
+    minibatch keeps none."""
+    if mask is None:
+        return x.mean()
+    m = mask[idx].to(x.dtype)
+    return (x * m).sum() / m.sum().clamp(min=1.0)
 
 
 class PPOAgent:
@@ -242,7 +257,7 @@ class PPOAgent:
                 a = adv[idx]
                 surr = torch.min(ratio * a, ratio.clamp(1 - cfg["clip"], 1 + cfg["clip"]) * a)
                 ent = (log_std + 0.5 * (1.0 + LOG_2PI)).sum(-1).mean()
-                loss_pi = -surr.mean() - cfg["entropy_coef"] * ent
+                loss_pi = -_masked_mean(surr, batch.actor_mask, idx) - cfg["entropy_coef"] * ent
                 if not torch.isfinite(loss_pi):
                     # never train on a NaN: it would silently destroy the policy
                     raise FloatingPointError(
@@ -258,8 +273,10 @@ class PPOAgent:
                 logp, _ = self._logp(batch, torch.arange(B), logp_mode)
                 log_ratio = logp - batch.logp_old
                 # the k3 estimator of KL(old || new), non-negative (Schulman's approximation)
-                st.kl = float((torch.exp(log_ratio) - 1.0 - log_ratio).mean())
-                st.clip_frac = float(((torch.exp(log_ratio) - 1.0).abs() > cfg["clip"]).float().mean())
+                every = torch.arange(B)
+                st.kl = float(_masked_mean(torch.exp(log_ratio) - 1.0 - log_ratio, batch.actor_mask, every))
+                st.clip_frac = float(_masked_mean(((torch.exp(log_ratio) - 1.0).abs() > cfg["clip"]).float(),
+                                                  batch.actor_mask, every))
             if st.kl > cfg["target_kl"]:
                 st.stopped_early = True
                 break

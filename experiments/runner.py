@@ -271,7 +271,7 @@ class Trainer:
         A = self.act_size
         lag = self.agent.cost_critic is not None
         buf = {k: [] for k in ("obs", "act", "logp", "rew", "cost", "val", "cval", "nval", "ncval",
-                               "done", "raw", "actbox", "cens", "isd", "iss", "isl", "lps")}
+                               "done", "raw", "actbox", "cens", "isd", "iss", "isl", "lps", "amask")}
         ep_ret, ep_cost, ep_len = np.zeros(N), np.zeros(N), np.zeros(N, int)
         done_ret, done_cost, done_len = [], [], []
         diag = {"src": [], "us": [], "lo": [], "hi": [], "moved": [], "viol": 0}
@@ -317,6 +317,8 @@ class Trainer:
                 buf["cens"].append(sel.censored); buf["isd"].append(sel.is_draws)
                 buf["iss"].append(sel.is_safe); buf["isl"].append(sel.is_logp_old)
                 buf["lps"].append(torch.from_numpy(sel.log_p_safe).float())
+            buf["amask"].append(torch.ones(N, dtype=torch.bool) if sel.actor_mask is None
+                                else torch.from_numpy(sel.actor_mask))
             self._diag(diag, sel, active)
             ep_ret += rew; ep_cost += cost; ep_len += 1
             for i in np.nonzero(done)[0]:
@@ -328,6 +330,9 @@ class Trainer:
         adv, ret = gae(S("rew"), S("val"), S("nval"), S("done"), p["gamma"], p["lam"])
         batch = Batch(obs=S("obs").reshape(T * N, -1), act=S("act").reshape(T * N, A),
                       logp_old=S("logp").reshape(-1), adv=adv.reshape(-1), ret=ret.reshape(-1))
+        amask = S("amask").reshape(-1)
+        if not bool(amask.all()):
+            batch.actor_mask = amask
         if lag:
             adv_c, ret_c = gae(S("cost"), S("cval"), S("ncval"), S("done"), p["gamma"], p["lam_c"])
             batch.adv_c, batch.ret_c = adv_c.reshape(-1), ret_c.reshape(-1)

@@ -13,7 +13,8 @@
   root is proven dead (no safe action) the policy's own draw is executed and counted
   (`no_safe="policy"`, the authors' unconstrained replacement), or, with `no_safe="least_cost"`,
   the candidate of least predicted cost among the draw, 63 more policy draws and 64 uniform points
-  of the box (smallest predicted violation; counted the same way).
+  of the box (smallest predicted violation; counted the same way; PPO's actor skips these rows,
+  `Selection.actor_mask`, since no law of the policy drew them).
 
 Every layer returns a `Selection`: the executed actions, the PPO log-probability under the
 chosen `logprob` option, and the per-action diagnostics (source, microseconds, safe mass,
@@ -47,6 +48,7 @@ class Selection:
     violations: int = 0               # non-fallback actions with model cost > C (must be 0)
     model_cost: np.ndarray | None = None     # N, the censoring/projection model's cost of `action`
     censored: torch.Tensor | None = None     # N bool, logp is a censored density
+    actor_mask: np.ndarray | None = None     # N bool, False: not a policy-law action (PPO's actor skips it)
     is_draws: torch.Tensor | None = None
     is_safe: torch.Tensor | None = None
     is_logp_old: torch.Tensor | None = None
@@ -154,6 +156,9 @@ class NonlinearLayer:
             rows = torch.from_numpy(no_action)
             std_rows = torch.exp(log_std).double().expand(mu.shape)[rows]
             act[no_action] = self._least_cost(states[no_action], mu[rows], std_rows, d64[no_action], seed)
+            actor_mask = ~no_action
+        else:
+            actor_mask = None
         source = np.full(n, SRC_CENSORED, np.int8)
         source[fallback] = SRC_TIME_FALLBACK
         source[no_action] = SRC_NO_SAFE
@@ -166,7 +171,7 @@ class NonlinearLayer:
         sel = Selection(action=act, logp=logp, source=source, microseconds=us,
                         safe_mass_lo=lo, safe_mass_hi=hi,
                         moved=np.linalg.norm(act - d64, axis=-1), model_cost=f_engine,
-                        violations=violations,
+                        violations=violations, actor_mask=actor_mask,
                         extra={"engine_log_density": np.asarray(res["log_density"]).reshape(n),
                                "engine_source": src_engine, "source_names": names})
         # log N(I ∩ S) = log N(I) + log P(safe | I), P(safe | I) the midpoint of the

@@ -8,7 +8,8 @@
 #   (m numbers, -Inf allowed), the upper limits (m numbers), then the m x m covariance, row by
 #   row, whitespace separated.
 # Writes OUT.csv: name, probability, error, msg, cpu_seconds, elapsed_seconds, repeats (times
-# per call, mean over repeats; cpu = user + system, robust to a loaded machine).
+# per call, mean over `repeats` calls, at least the manifest's and at least 0.25 s of CPU in all
+# since system.time() ticks in milliseconds; cpu = user + system, robust to a loaded machine).
 args <- commandArgs(trailingOnly = TRUE)
 if (length(args) != 2) stop("usage: compare_mvtnorm.R MANIFEST.csv OUT.csv")
 if (!requireNamespace("mvtnorm", quietly = TRUE)) {
@@ -28,16 +29,21 @@ for (k in seq_len(nrow(manifest))) {
   sigma <- matrix(v[(2 * m + 1):length(v)], m, m, byrow = TRUE)
   alg <- GenzBretz(maxpts = 1e8, abseps = row$abseps, releps = 0)
   set.seed(1)
+  # system.time() ticks in milliseconds and one call can take less: time batches of calls
+  # (at least `repeats` calls and at least min_batch_seconds of CPU in all), per call = total / n.
+  min_batch_seconds <- 0.25
   cpu <- 0
   elapsed <- 0
-  for (r in seq_len(row$repeats)) {
+  n <- 0
+  while (n < row$repeats || cpu < min_batch_seconds) {
     t <- system.time(p <- pmvnorm(lower = lower, upper = upper, sigma = sigma, algorithm = alg))
     cpu <- cpu + t[["user.self"]] + t[["sys.self"]]
     elapsed <- elapsed + t[["elapsed"]]
+    n <- n + 1
   }
   out <- rbind(out, data.frame(name = row$name, probability = as.numeric(p),
                                error = attr(p, "error"), msg = attr(p, "msg"),
-                               cpu_seconds = cpu / row$repeats,
-                               elapsed_seconds = elapsed / row$repeats, repeats = row$repeats))
+                               cpu_seconds = cpu / n, elapsed_seconds = elapsed / n,
+                               repeats = n))
 }
 write.csv(out, args[2], row.names = FALSE)

@@ -77,6 +77,34 @@ def test_kl_early_stop():
     assert not st.stopped_early and st.iters == 30
 
 
+def test_actor_mask_keeps_fallback_rows_out_of_the_ratio_and_the_kl():
+    """A quarter of the rows were executed by a fallback far from the policy (log-density −60
+    under the old policy: what the least-cost fallback produces). Unmasked, they dominate the KL
+    estimate and the early stop ends the update after one pass; masked, the update runs its
+    iterations on the policy's own rows."""
+    cfg = dict(load_config()["ppo"], lr_decay=False, lr=3e-4, update_iters=10, target_kl=0.02)
+    g = torch.Generator().manual_seed(5)
+
+    def batch(agent):
+        b = _bandit_batch(agent, 512, g)
+        far = torch.arange(512) % 4 == 0
+        b.act = torch.where(far[:, None], b.act + 8.0, b.act)
+        b.logp_old = torch.where(far, torch.full_like(b.logp_old, -60.0), b.logp_old)
+        return b, far
+
+    torch.manual_seed(0)
+    plain = PPOAgent(3, 1, cfg)
+    b, far = batch(plain)
+    st = plain.update(b, g)
+    assert st.stopped_early and st.iters == 1
+    torch.manual_seed(0)
+    masked = PPOAgent(3, 1, cfg)
+    b, far = batch(masked)
+    b.actor_mask = ~far
+    st = masked.update(b, g)
+    assert st.iters > 1 and math.isfinite(st.kl) and st.kl < 1.0
+
+
 def test_lagrange_multiplier_direction_and_floor():
     lag = Lagrange(cost_limit=25.0, init=0.5, lr=0.1)
     lag.update(60.0)
