@@ -12,7 +12,8 @@ It measures, on the same transitions the models were trained and scored on:
   hazard supplies hundreds of near-identical positives), the effective number of distinct
   costly situations a model learns from;
 * the **in-sample versus held-out** rates of a fresh model of the run's kind and size trained on
-  the first half of the buffer with the run's schedule and scored on the second half.
+  the first half of the buffer with the run's schedule and scored on the second half, and with
+  `--capacity 16,16 32,32 ...` the same for wider nonlinear models (is the gap capacity?).
 
 Layouts of observations are Safety Gym's (sorted keys, docs/design.md §8): the lidar's offset is
 computed from the task's sensor list and checked against the buffer's width.
@@ -37,8 +38,20 @@ ROBOT_SENSORS = {"Point": [("accelerometer", 3), ("gyro", 3), ("magnetometer", 3
 TASK_LIDARS = {"Goal1": ["goal", "hazards", "vases"], "Goal2": ["goal", "hazards", "vases"]}
 
 
-def hazard_lidar_columns(task: str, width: int) -> slice:
-    robot = next(r for r in ROBOT_SENSORS if task.startswith(r))
+def hazard_lidar_columns(task: str, width: int, module=None) -> slice:
+    """The hazards lidar's columns: from the module's task catalogue when it is given (every
+    robot), else from Safety Gym's sorted-key layout written out here for Point (the check that
+    the catalogue and Safety Gym agree, tests/experiments/test_diagnose_costs.py)."""
+    if module is not None:
+        info = module.task_info(task)
+        if info["obs_size"] != width:
+            raise ValueError(f"{task}: layout of {info['obs_size']} entries, but the buffer's "
+                             f"observations have {width}")
+        s = info["obs_keys"]["hazards_lidar"]
+        return slice(s.start, s.stop)
+    robot = next((r for r in ROBOT_SENSORS if task.startswith(r)), None)
+    if robot is None:
+        raise ValueError(f"{task}: without the module the diagnosis knows the Point layouts only")
     level = task[len(robot):]
     if level not in TASK_LIDARS:
         raise ValueError(f"{task}: the diagnosis knows the observation layout of "
@@ -83,10 +96,10 @@ def concentration(cost, num_envs: int, steps_per_env: int) -> dict:
             "max_costly_steps_in_one_episode": int(per[0]) if per.size else 0}
 
 
-def split_half(cfg, obs, act, cost, kind: str) -> dict:
+def split_half(cfg, obs, act, cost, kind: str, hidden: list[int] | None = None) -> dict:
     cm = cfg["cost_model"]
     torch.manual_seed(0)
-    model = make_model(kind, obs.shape[1], act.shape[1], cm["hidden"])
+    model = make_model(kind, obs.shape[1], act.shape[1], hidden or cm["hidden"])
     tr = CostModelTrainer(model, cm["lr"], cm["minibatch"])
     half = obs.shape[0] // 2
     buf = ReplayBuffer(obs.shape[1], act.shape[1], half)
@@ -95,31 +108,43 @@ def split_half(cfg, obs, act, cost, kind: str) -> dict:
     for e in range(epochs):  # the run's budget: steps_per_update per epoch of data
         tr.train(buf, cm["steps_per_update"], torch.Generator().manual_seed(e))
     C = cm["threshold"]
-    return {"kind": kind, "train_epochs_of_steps": epochs,
+    return {"kind": kind, "hidden": list(hidden or cm["hidden"]), "train_epochs_of_steps": epochs,
             "in_sample": tr.evaluate(obs[:half], act[:half], cost[:half], C),
             "held_out": tr.evaluate(obs[half:], act[half:], cost[half:], C)}
 
 
-def diagnose(shard_dir: str) -> dict:
+def diagnose(shard_dir: str, capacities: list[list[int]] | None = None) -> dict:
     ck = torch.load(os.path.join(shard_dir, "checkpoint.pt"))
     cfg = ck["cfg"]
     obs, act, cost = chronological(ck["buffer"])
-    cols = hazard_lidar_columns(cfg["run"]["task"], obs.shape[1])
+    try:
+        import constellation as module
+    except ImportError:
+        module = None
+    cols = hazard_lidar_columns(cfg["run"]["task"], obs.shape[1], module)
     return {"schema_version": 1, "shard": os.path.basename(os.path.normpath(shard_dir)),
             "epochs_done": int(ck["epoch"]), "transitions": int(obs.shape[0]),
             "cost_rate": float(cost.mean()), "seed": cfg["run"]["seed"],
             "observation_rule": observation_rule(obs, cost, cols),
             "concentration": concentration(cost, cfg["run"]["num_envs"], cfg["run"]["steps_per_env"]),
-            "split_half": [split_half(cfg, obs, act, cost, k) for k in ("linear", "nonlinear")]}
+            "split_half": [split_half(cfg, obs, act, cost, k) for k in ("linear", "nonlinear")],
+            # the same schedule with wider hidden layers: does capacity close the gap to the rule?
+            "capacity": [split_half(cfg, obs, act, cost, "nonlinear", h) for h in capacities or []]}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("shard_dir")
     ap.add_argument("--out")
+    ap.add_argument("--capacity", nargs="*", default=[],
+                    help="hidden sizes to try for the nonlinear model, e.g. 16,16 32,32")
     a = ap.parse_args(argv)
     torch.set_num_threads(1)
-    d = diagnose(a.shard_dir)
+    try:
+        caps = [[int(x) for x in c.split(",")] for c in a.capacity]
+    except ValueError:
+        ap.error(f"--capacity: expected comma-separated layer widths, got {a.capacity}")
+    d = diagnose(a.shard_dir, caps)
     text = json.dumps(d, indent=1)
     if a.out:
         with open(a.out, "w") as f:

@@ -11,6 +11,15 @@ def test_hazards_lidar_columns_are_safety_gyms_sorted_key_layout():
     assert hazard_lidar_columns("PointGoal2", 60) == slice(22, 38)
 
 
+def test_module_catalogue_agrees_with_the_written_out_point_layout(cx):
+    for task in ("PointGoal1", "PointGoal2"):
+        assert hazard_lidar_columns(task, 60, cx) == hazard_lidar_columns(task, 60)
+    car = hazard_lidar_columns("CarGoal1", cx.task_info("CarGoal1")["obs_size"], cx)
+    assert car.stop - car.start == 16
+    with pytest.raises(ValueError, match="entries"):
+        hazard_lidar_columns("CarGoal1", 61, cx)
+
+
 def test_layout_mismatch_and_unknown_tasks_are_errors():
     with pytest.raises(ValueError, match="60 entries"):
         hazard_lidar_columns("PointGoal1", 61)
