@@ -11,8 +11,9 @@ models are trained on its data as shadows); Car and Doggo rows need --full.
 most per CPU hour: the nonlinear layer with the least-cost no-safe-action fallback (a variant of
 ours: where the root is proven dead the candidate of least predicted cost is executed instead of
 the policy's draw), Table 1's Car and Doggo rows (unconstrained PPO on CarGoal1, DoggoGoal1, seed
-0), then seeds 1 and 2 of PointGoal1's runs (Table 1's spread, Figure 1's bands), then the Car and
-Doggo data runs of seeds 1 and 2. The default plan's five runs are its first part (they are
+0), none and nonlinear on PointGoal1 seed 1 and on PointButton1 and PointGoal2 seed 0 (the
+paper's claim on Figure 1's three tasks), then the other variants of seeds 1 and 2 and of the two
+other tasks, then the Car and Doggo data runs of seeds 1 and 2. The default plan's five runs are its first part (they are
 skipped when finished), so `--extended` only adds shards.
 
 --full: 10M steps per run (500 epochs) on PointGoal1, PointGoal2, PointButton1 for none, linear,
@@ -56,11 +57,21 @@ def extended_plan(epochs: int = DEFAULT_EPOCHS) -> list[dict]:
     plan = default_plan(epochs)
     plan.append(run_spec("PointGoal1", "nonlinear", 0, epochs, no_safe="least_cost"))
     plan += [run_spec(task, "none", 0, epochs, purpose="table1") for task in TABLE1_TASKS]
-    for seed in (1, 2):
-        plan += [dict(p, seed=seed) for p in default_plan(epochs)]
+    # the two layers the paper's claim is about: a second seed on PointGoal1, then Figure 1's
+    # other tasks; then the rest of the seeds and variants
+    pairs = [("PointGoal1", 1), ("PointButton1", 0), ("PointGoal2", 0)]
+    plan += [run_spec(task, layer, seed, epochs) for task, seed in pairs for layer in ("none", "nonlinear")]
+    rest = [dict(p, seed=seed) for seed in (1, 2) for p in default_plan(epochs)]
+    rest += [dict(p, task=task) for task in ("PointButton1", "PointGoal2") for p in default_plan(epochs)]
+    head = {_key(p) for p in plan}
+    plan += [p for p in rest if _key(p) not in head]
     for seed in (1, 2):
         plan += [run_spec(task, "none", seed, epochs, purpose="table1") for task in TABLE1_TASKS]
     return plan
+
+
+def _key(p: dict) -> tuple:
+    return (p["task"], p["layer"], p["algo"], p["logprob"], p["seed"], p.get("no_safe", "policy"))
 
 
 def full_plan(epochs: int = FULL_EPOCHS) -> list[dict]:
