@@ -549,52 +549,78 @@ bool WalkSampler::expand_and_continue(Draw& D, const Descent& w, bool* budget) {
 }
 
 ActionReport WalkSampler::sample(std::uint64_t draw_index) {
+  pending_.reset();
   Draw D = start_draw(draw_index);
   last_node_ = kNoNode;
   if (options_.mode == WalkMode::kExact && !exact_resolved_)
     if (auto r = resolve_for_exact(D)) return std::move(*r);
   maybe_freeze();
-  const WalkLaw law = options_.law;
-  while (true) {  // one descent per iteration; restarts come back here
-    if (tree_.root_dead()) return no_action(D, SampleOutcome::kNoSafeAction);
-    ++D.descents;
-    Descent w;
-    bool restart = false;
-    while (!restart) {
-      if (D.past_deadline()) return fallback(D);
-      const Node& n = tree_.node(w.u);
-      assert(!n.dead());
-      const bool frontier = n.num_children() == 0;
-      if (law == WalkLaw::kBoundTrials && frontier && w.u != Constellation::root()) {
-        if (auto r = bound_trial(D, w)) return std::move(*r);
-        restart = true;
-        continue;
-      }
-      if (n.status == NodeStatus::kSafe && law != WalkLaw::kBoundTrials) return at_safe_node(D, w);
-      if (auto r = opportunistic(D, w)) return std::move(*r);
-      if (n.num_children() > 0) {
-        choose_child(D, w);
-        continue;
-      }
-      // A frontier node that is not safe: unexpanded and mixed.
-      std::optional<ActionReport> r;
-      bool budget = false;
-      if (law == WalkLaw::kBoundTrials) {
-        r = bound_trial(D, w);  // the root itself is the frontier
-        restart = true;
-      } else if (law == WalkLaw::kExactTrials) {
-        r = mass_trial(D, w);
-        restart = true;
-      } else if (tree_.frozen()) {
-        r = frozen_rejection(D, w);
-        restart = true;
-      } else {
-        restart = expand_and_continue(D, w, &budget);
-        if (budget) return no_action(D, SampleOutcome::kBudget);
-      }
-      if (r) return std::move(*r);
+  while (true)  // one descent per iteration; restarts come back here
+    if (auto r = descend(D)) return std::move(*r);
+}
+
+std::optional<ActionReport> WalkSampler::sample_until(
+    std::uint64_t draw_index, const std::function<bool(const SampleCounters&)>& stop) {
+  if (options_.mode != WalkMode::kWalk || options_.law == WalkLaw::kAlgorithm1)
+    throw InvalidInput("walk options: sample_until needs walk mode with a trial law");
+  if (!pending_ || pending_index_ != draw_index) {
+    pending_ = std::make_unique<Draw>(start_draw(draw_index));
+    pending_index_ = draw_index;
+    last_node_ = kNoNode;
+    maybe_freeze();
+  }
+  // Under a trial law every descent is one complete trial (and the refinement after it), so
+  // stopping here never abandons a trial half-way: docs/design.md §3.6.
+  while (!stop(pending_->counters)) {
+    if (std::optional<ActionReport> r = descend(*pending_)) {
+      pending_.reset();
+      return r;
     }
   }
+  return std::nullopt;
+}
+
+std::optional<ActionReport> WalkSampler::descend(Draw& D) {
+  const WalkLaw law = options_.law;
+  if (tree_.root_dead()) return no_action(D, SampleOutcome::kNoSafeAction);
+  ++D.descents;
+  Descent w;
+  bool restart = false;
+  while (!restart) {
+    if (D.past_deadline()) return fallback(D);
+    const Node& n = tree_.node(w.u);
+    assert(!n.dead());
+    const bool frontier = n.num_children() == 0;
+    if (law == WalkLaw::kBoundTrials && frontier && w.u != Constellation::root()) {
+      if (auto r = bound_trial(D, w)) return std::move(*r);
+      restart = true;
+      continue;
+    }
+    if (n.status == NodeStatus::kSafe && law != WalkLaw::kBoundTrials) return at_safe_node(D, w);
+    if (auto r = opportunistic(D, w)) return std::move(*r);
+    if (n.num_children() > 0) {
+      choose_child(D, w);
+      continue;
+    }
+    // A frontier node that is not safe: unexpanded and mixed.
+    std::optional<ActionReport> r;
+    bool budget = false;
+    if (law == WalkLaw::kBoundTrials) {
+      r = bound_trial(D, w);  // the root itself is the frontier
+      restart = true;
+    } else if (law == WalkLaw::kExactTrials) {
+      r = mass_trial(D, w);
+      restart = true;
+    } else if (tree_.frozen()) {
+      r = frozen_rejection(D, w);
+      restart = true;
+    } else {
+      restart = expand_and_continue(D, w, &budget);
+      if (budget) return no_action(D, SampleOutcome::kBudget);
+    }
+    if (r) return r;
+  }
+  return std::nullopt;
 }
 
 }  // namespace constellation

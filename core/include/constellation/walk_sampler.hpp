@@ -61,6 +61,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -172,6 +173,14 @@ class WalkSampler {
   // One action. outcome kNoSafeAction when the root is (or becomes) dead, kBudget when the node
   // budget (exact mode, or an expansion the walk needs) or a sampler budget stops it.
   ActionReport sample(std::uint64_t draw_index);
+  // Action `draw_index` in stages (walk mode under exact-trials or bound-trials; InvalidInput
+  // otherwise): runs descents, each one complete trial with the refinement after it, until the
+  // action is served (returned, as sample() would) or stop(counters of this action so far) is
+  // true before a trial (nullopt). A later call with the same draw_index resumes the same
+  // action, its streams and counters where they stopped; a call with another index, or
+  // sample(), abandons it. With a stop that never fires this is sample(draw_index).
+  std::optional<ActionReport> sample_until(std::uint64_t draw_index,
+                                           const std::function<bool(const SampleCounters&)>& stop);
 
   const Constellation& constellation() const { return tree_; }
   Constellation& constellation() { return tree_; }
@@ -193,6 +202,8 @@ class WalkSampler {
     double log_path = 0.0;
   };
   void init_samplers();
+  // One descent from the root: the action, or nullopt for a restart.
+  std::optional<ActionReport> descend(Draw& D);
   Draw start_draw(std::uint64_t draw_index) const;
   ActionReport finish(Draw& D, ActionReport r);
   ActionReport no_action(Draw& D, SampleOutcome outcome);
@@ -224,6 +235,8 @@ class WalkSampler {
   SampleCounters totals_;
   std::int64_t bound_violations_ = 0;
   bool exact_resolved_ = false;
+  std::unique_ptr<Draw> pending_;  // sample_until's unfinished action
+  std::uint64_t pending_index_ = 0;
 };
 
 }  // namespace constellation
