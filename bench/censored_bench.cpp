@@ -20,8 +20,9 @@
 //
 // Fresh-tree targets (--fresh-targets): the first action on a new query per iteration (new
 // sampler, new tree, own streams), median over the iterations (counter median_us, manual
-// time), for rejection, walk (algorithm1), walk bound-trials and auto side by side in the same
-// run, on three networks per size: the shipped query and two seeded networks
+// time), for rejection, walk (algorithm1), walk bound-trials, auto (the default rule) and
+// auto-dim (auto with the former default, a fixed k of 64 at d ≤ 2 and 10⁶ at d ≥ 3) side by
+// side in the same run, on three networks per size: the shipped query and two seeded networks
 // (random_network(sizes, seed)) with their own states (N(0, I) from a seeded stream), policy
 // mean 0.1·(1, −1, …), std 0.5 (d = 2) or 0.3 (d = 12), box mean ± 3.5 std. C per level: d = 2
 // by bisection on the resolved tree's exact safe mass (within 10 %); d = 12 by Monte Carlo
@@ -552,8 +553,10 @@ FreshLevel calibrate_fresh(const FreshNet& net, double p) {
 }
 
 struct FreshRun {
-  std::string mode;  // "rejection", "walk", "bound-trials", "auto"
-  CensoredSamplerOptions options() const {
+  // "rejection", "walk", "bound-trials", "auto" (the default rule), "auto-dim" (auto with the
+  // former default: a fixed k of 64 rejection draws at d ≤ 2, 10⁶ at d ≥ 3)
+  std::string mode;
+  CensoredSamplerOptions options(int d) const {
     CensoredSamplerOptions o;
     if (mode == "rejection") o.mode = SamplingMode::kRejection;
     if (mode == "walk") o.mode = SamplingMode::kWalk;
@@ -562,6 +565,10 @@ struct FreshRun {
       o.law = "bound-trials";
     }
     if (mode == "auto") o.mode = SamplingMode::kAuto;
+    if (mode == "auto-dim") {
+      o.mode = SamplingMode::kAuto;
+      o.auto_rejection_draws = d <= 2 ? 64 : 1'000'000;
+    }
     return o;
   }
 };
@@ -572,10 +579,12 @@ std::map<std::string, double>& fresh_medians() {
 }
 
 void BM_FreshTarget(benchmark::State& state, const FreshLevel* L, FreshRun run, std::string key) {
-  const CensoredSamplerOptions o = run.options();
+  const CensoredSamplerOptions o = run.options(L->query.dim());
   std::uint64_t index = 1000;
   std::vector<double> us;
   std::int64_t proposals = 0, safe = 0;
+  SampleCounters tree_work;  // the trees' work (construction included), summed
+  std::int64_t draws = 0;
   for (auto _ : state) {
     const auto t0 = Clock::now();
     CensoredSampler s(L->query, o, index++);
@@ -588,6 +597,8 @@ void BM_FreshTarget(benchmark::State& state, const FreshLevel* L, FreshRun run, 
     const QueryStats st = s.stats();
     proposals += st.proposals;
     safe += st.safe_proposals;
+    draws += st.totals.draws;
+    if (st.tree) tree_work += st.tree->totals;
   }
   std::sort(us.begin(), us.end());
   const double med = us.empty() ? 0.0 : us[us.size() / 2];
@@ -595,6 +606,15 @@ void BM_FreshTarget(benchmark::State& state, const FreshLevel* L, FreshRun run, 
   state.counters["median_us"] = med;
   if (run.mode == "rejection" && proposals > 0)
     state.counters["safe_fraction"] = static_cast<double>(safe) / static_cast<double>(proposals);
+  // Mean work per action: what auto's work units count (censored_sampler.hpp).
+  if (!us.empty() && run.mode != "rejection") {
+    const double n = static_cast<double>(us.size());
+    state.counters["nodes"] = static_cast<double>(tree_work.nodes_expanded) / n;
+    state.counters["bounds"] = static_cast<double>(tree_work.bound_calls) / n;
+    state.counters["masses"] = static_cast<double>(tree_work.mass_calls) / n;
+    state.counters["lps"] = static_cast<double>(tree_work.lp_calls) / n;
+    state.counters["draws"] = static_cast<double>(draws) / n;
+  }
 }
 
 void register_fresh(const std::string& only) {
@@ -631,12 +651,12 @@ void register_fresh(const std::string& only) {
     char lv[32];
     std::snprintf(lv, sizeof lv, "%g", L.target);
     const bool d12 = L.size == "d12";
-    for (const char* m : {"rejection", "walk", "bound-trials", "auto"}) {
+    for (const char* m : {"rejection", "walk", "bound-trials", "auto", "auto-dim"}) {
       if (d12 && std::string(m) == "walk") continue;  // algorithm1 with 20 000-sample masses
       const std::string key = "fresh/" + L.net + "/" + lv + "/" + m;
       int iters = d12 ? 15 : 101;
       if (std::string(m) == "rejection" && L.target <= 1e-5) iters = d12 ? 3 : 21;
-      if (d12 && L.target <= 1e-4 && std::string(m) == "auto") iters = 3;
+      if (d12 && L.target <= 1e-4 && std::string(m).starts_with("auto")) iters = 3;
       if (d12 && L.target <= 1e-4 && std::string(m) == "bound-trials") iters = 1;  // ~30 s each
       benchmark::RegisterBenchmark(key.c_str(), BM_FreshTarget, &L, FreshRun{m}, key)
           ->UseManualTime()
@@ -649,8 +669,9 @@ void register_fresh(const std::string& only) {
 void print_fresh_table() {
   if (fresh_levels().empty()) return;
   std::printf("\nFresh tree, first action: median microseconds (new query per action)\n");
-  std::printf("%-22s %-8s %-10s %12s %12s %12s %12s %9s %9s\n", "network", "target", "C from",
-              "rejection", "walk", "bound-trials", "auto", "rej/bt", "auto/rej");
+  std::printf("%-22s %-8s %-10s %12s %12s %12s %12s %12s %9s %9s %9s\n", "network", "target",
+              "C from", "rejection", "walk", "bound-trials", "auto", "auto-dim", "rej/bt",
+              "auto/rej", "auto/min");
   for (const FreshLevel& L : fresh_levels()) {
     char lv[32];
     std::snprintf(lv, sizeof lv, "%g", L.target);
@@ -658,9 +679,12 @@ void print_fresh_table() {
       const auto it = fresh_medians().find("fresh/" + L.net + "/" + lv + "/" + m);
       return it == fresh_medians().end() ? std::nan("") : it->second;
     };
-    const double r = get("rejection"), w = get("walk"), b = get("bound-trials"), a = get("auto");
-    std::printf("%-22s %-8g %-10s %12.4g %12.4g %12.4g %12.4g %9.3g %9.3g\n", L.net.c_str(),
-                L.target, L.how.c_str(), r, w, b, a, r / b, a / r);
+    const double r = get("rejection"), w = get("walk"), b = get("bound-trials"), a = get("auto"),
+                 ad = get("auto-dim");
+    // auto/min: against the better of rejection and the exact tree mode (bound-trials).
+    const double best = std::isnan(b) ? r : std::isnan(r) ? b : std::min(r, b);
+    std::printf("%-22s %-8g %-10s %12.4g %12.4g %12.4g %12.4g %12.4g %9.3g %9.3g %9.3g\n",
+                L.net.c_str(), L.target, L.how.c_str(), r, w, b, a, ad, r / b, a / r, a / best);
   }
 }
 
