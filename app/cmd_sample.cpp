@@ -117,8 +117,9 @@ const RegisterCommand kRegister{Command{
       app.add_option("--max-proposals", s.max_proposals, "rejection: proposals per action")
           ->capture_default_str();
       app.add_option("--auto-rejection-draws", s.auto_rejection_draws,
-                     "auto: rejection draws before the tree (-2: by dimension, reproducible; -1: "
-                     "chosen online from measured time, not reproducible)")
+                     "auto: rejection draws before the tree (-2: rejection and tree stages by "
+                     "counted work, reproducible; -1: k chosen online from measured time, not "
+                     "reproducible; K >= 0: K draws, then the tree)")
           ->capture_default_str();
       app.add_flag("--fresh", o->fresh,
                    "draw each of the --count actions on a new tree with its own streams");

@@ -44,7 +44,7 @@ bool same_report(const ActionReport& a, const ActionReport& b) {
          a.counters.bound_calls == b.counters.bound_calls &&
          a.counters.mass_calls == b.counters.mass_calls &&
          a.counters.lp_calls == b.counters.lp_calls && a.counters.draws == b.counters.draws &&
-         a.counters.restarts == b.counters.restarts;
+         a.counters.restarts == b.counters.restarts && a.rejection_draws == b.rejection_draws;
 }
 
 }  // namespace
@@ -333,6 +333,80 @@ TEST_CASE("auto: exact in law whichever stage serves; the path and k are reporte
   CHECK(c[0].actions[0].rejection_draws >= 0);
 }
 
+TEST_CASE("auto by counted work: both stages serve, exact in law against rejection",
+          "[censored][statistical]") {
+  // The default rule at safe mass 3e-4 on fresh trees (a training loop's case): the first
+  // rejection stage (192 draws) fails for most actions, and then rejection and tree stages
+  // alternate, so both serve (about half each), rejection also after tree stages. Against
+  // rejection: a two-sample KS test per coordinate (p > 1e-6: false-failure probability
+  // ≤ 2e-6), and both paths well represented.
+  Query q = shipped("small_2x4x4x1.json");
+  q.limit = -6.0;
+  CensoredSamplerOptions o;
+  o.mode = SamplingMode::kAuto;
+  REQUIRE(o.auto_rejection_draws == CensoredSamplerOptions::kAutoByWork);
+  o.count = 2000;
+  o.seed = 15;
+  const QueryResult a = sample_query_fresh(q, o);
+  o.mode = SamplingMode::kRejection;
+  o.seed = 16;
+  const QueryResult r = sample_query(q, o);
+  REQUIRE(a.actions.size() == 2000);
+  int by_rejection = 0, late_rejection = 0;
+  for (const ActionReport& x : a.actions) {
+    REQUIRE(x.outcome == SampleOutcome::kAction);
+    CHECK(x.cost <= q.limit);
+    by_rejection += x.source == ActionSource::kRejection;
+    // Rejection serving after a tree stage ran (past the first stage's 192 draws).
+    late_rejection += x.source == ActionSource::kRejection && x.rejection_draws > 192;
+    if (x.source != ActionSource::kRejection) CHECK(x.rejection_draws >= 192);
+  }
+  CAPTURE(by_rejection, late_rejection);
+  CHECK(by_rejection > 200);
+  CHECK(by_rejection < 1800);
+  CHECK(late_rejection > 100);
+  for (int i = 0; i < 2; ++i) {
+    std::vector<double> xa, xr;
+    for (const ActionReport& x : a.actions) xa.push_back(x.action[i]);
+    for (const ActionReport& x : r.actions) xr.push_back(x.action[i]);
+    const auto ks = stats::ks_two_sample(xa, xr);
+    CAPTURE(i, ks.p_value);
+    CHECK(ks.p_value > 1e-6);
+  }
+}
+
+TEST_CASE("auto by counted work: bit-identical for 1 and 2 threads where the tree serves",
+          "[censored][batch]") {
+  // Queries where the default rule's tree stages run (small safe masses, d = 2 and d = 3):
+  // the schedule is a function of counted work, so the actions, their paths and the number
+  // of rejection draws are the same whatever the thread count and the timing.
+  std::vector<Query> queries;
+  for (const char* name : {"point_62x8x8x1_1e-2.json", "point_62x8x8x1_1e-4.json",
+                           "small_2x4x4x1.json", "small_3x6x1.json"})
+    queries.push_back(shipped(name));
+  queries[2].limit = -6.0;
+  CensoredSamplerOptions o = censor_defaults();
+  o.count = 6;
+  o.seed = 3;
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const std::vector<QueryResult> one = censor(queries, o);
+  omp_set_num_threads(2);
+  const std::vector<QueryResult> two = censor(queries, o);
+  omp_set_num_threads(saved);
+  int from_tree = 0;
+  for (std::size_t q = 0; q < queries.size(); ++q) {
+    CAPTURE(q);
+    REQUIRE(one[q].actions.size() == two[q].actions.size());
+    for (std::size_t i = 0; i < one[q].actions.size(); ++i) {
+      CHECK(same_report(one[q].actions[i], two[q].actions[i]));
+      from_tree += one[q].actions[i].source != ActionSource::kRejection;
+    }
+    CHECK(one[q].stats.proposals == two[q].stats.proposals);
+  }
+  CHECK(from_tree > 0);
+}
+
 TEST_CASE("fresh: each action on a new tree with its own streams", "[censored]") {
   const Query q = shipped("point_62x8x8x1_1e-2.json");
   CensoredSamplerOptions o;
@@ -436,8 +510,8 @@ TEST_CASE("batch: results are bit-identical for 1 and 2 threads in every mode",
     CAPTURE(to_string(mode));
     CensoredSamplerOptions o;
     o.mode = mode;
-    // auto keeps its default k (kAutoByDimension): a rule of the dimension alone, so that the
-    // default is reproducible from the seed (the online k depends on timing).
+    // auto keeps its default rule (kAutoByWork): counted work, so that the default is
+    // reproducible from the seed (the online k depends on timing).
     o.count = 12;
     o.seed = 77;
     o.max_proposals = 20000;  // the no-safe-action query ends in kBudget for rejection
@@ -460,8 +534,10 @@ TEST_CASE("batch: results are bit-identical for 1 and 2 threads in every mode",
       }
       CHECK(one[q].stats.proposals == two[q].stats.proposals);
       CHECK(one[q].stats.query_index == q);
-      if (mode == SamplingMode::kAuto && queries[q].dim() <= 2)
-        for (const ActionReport& r : one[q].actions) CHECK(r.rejection_draws == 64);
+      if (mode == SamplingMode::kAuto)
+        for (const ActionReport& r : one[q].actions)
+          if (r.outcome == SampleOutcome::kAction)
+            CHECK(r.rejection_draws >= (r.source == ActionSource::kRejection ? 1 : 192));
     }
     // The batch equals the queries sampled one by one with their indices.
     const QueryResult single = sample_query(queries[2], o, 2);

@@ -67,10 +67,61 @@ std::string shape_key(const Query& q) {
                      q.cost->input_size());
 }
 constexpr std::int64_t kAutoMinDraws = 16, kAutoMaxDraws = 1'000'000, kAutoPriorDraws = 256;
-// kAutoByDimension's k for d ≤ 2 (censored_sampler.hpp: ski rental on the measured costs).
-constexpr std::int64_t kAutoSmallDimDraws = 64;
+
+// kAutoByWork (censored_sampler.hpp, docs/design.md §3.6): the first rejection stage (the tree
+// never runs before it fails: at safe mass 1e-2 that is 15 % of the actions), and the tree's
+// share of the work (its counted work is kept within this multiple of the rejection proposals
+// made so far: ski rental, about (1 + share) × the cheaper stage).
+constexpr std::int64_t kAutoFirstStage = 192;
+constexpr double kAutoTreeShare = 1.0;
+// The work model's costs in nanoseconds (see auto_work_model): a rejection proposal (a box draw
+// and a forward pass), and the tree's operations at d ≤ 2 (exact masses, the 2-D samplers) and
+// at d ≥ 3 (tilting bounds, the tilted proposal).
+constexpr double kAutoProposalNs0 = 62.0, kAutoProposalNsPerMac = 0.32;
+struct AutoTreeCostNs {
+  double node0, node_per_mac;  // a node: bounds (DeepPoly), mass, bookkeeping
+  double lp0, lp_per_mac;      // an LP call (emptiness, bounds)
+  double draw;                 // a draw's sampler, beyond its forward pass
+  double restart;              // a trial whose tilted proposal was rejected
+};
+constexpr AutoTreeCostNs kAutoTreeExact{1700.0, 0.8, 1750.0, 1.1, 0.0, 0.0};
+constexpr AutoTreeCostNs kAutoTreeTilting{400000.0, 0.0, 1750.0, 1.1, 5000.0, 5000.0};
+
+// Multiply-adds of one forward pass of the network's action part.
+double forward_macs(const Network& f) {
+  double m = 0.0;
+  for (int k = 0; k < f.num_layers(); ++k)
+    m += static_cast<double>(f.layer(k).weights.rows() * f.layer(k).weights.cols());
+  return m;
+}
 
 }  // namespace
+
+// The work model of kAutoByWork: what the tree's counters cost in units of one rejection
+// proposal of this query (a box draw and a forward pass), from the network's multiply-adds and
+// the dimension only, so that the schedule is a function of the seed. The nanosecond figures
+// are fits to the release build on the fresh-tree benchmark networks (62→8→8→1 and
+// 68→64→64→1 at d = 2, 72→64→64→1 and 116→64→64→1 at d = 12; bench_censored --fresh-targets);
+// only their ratios matter.
+AutoWorkModel auto_work_model(const Query& q) {
+  const double F = forward_macs(*q.cost);
+  const double d = q.dim();
+  const double proposal_ns = kAutoProposalNs0 + kAutoProposalNsPerMac * F;
+  const AutoTreeCostNs& c = d <= 2 ? kAutoTreeExact : kAutoTreeTilting;
+  AutoWorkModel m;
+  m.per_node = (c.node0 + c.node_per_mac * F) / proposal_ns;
+  m.per_lp = (c.lp0 + c.lp_per_mac * F) / proposal_ns;
+  m.per_draw = 1.0 + c.draw / proposal_ns;
+  m.per_restart = c.restart / proposal_ns;
+  m.first_trial = 3.0 * m.per_node + m.per_draw;
+  return m;
+}
+
+double auto_tree_work(const AutoWorkModel& m, const SampleCounters& c) {
+  return m.per_node * static_cast<double>(c.nodes_expanded) +
+         m.per_lp * static_cast<double>(c.lp_calls) + m.per_draw * static_cast<double>(c.draws) +
+         m.per_restart * static_cast<double>(c.restarts);
+}
 
 // ---------------------------------------------------------------------------------- names
 
@@ -115,9 +166,9 @@ std::string CensoredSamplerOptions::validate() const {
                        join(mass_estimator_names()));
   if (const auto laws = walk_law_names(); !contains_name(laws, law))
     return fmt::format("law: unknown walk law '{}' (known: {})", law, join(laws));
-  if (auto_rejection_draws < kAutoByDimension)
+  if (auto_rejection_draws < kAutoByWork)
     return fmt::format(
-        "auto_rejection_draws: must be -2 (by dimension), -1 (online) or >= 0 (got {})",
+        "auto_rejection_draws: must be -2 (by counted work), -1 (online) or >= 0 (got {})",
         auto_rejection_draws);
   if (!contains_name(bounder_names(), bounder))
     return fmt::format("bounder: unknown bounder '{}' (known: {})", bounder, join(bounder_names()));
@@ -327,11 +378,14 @@ ActionReport CensoredSampler::sample(std::uint64_t draw_index, LinearActionDetai
 
 ActionReport CensoredSampler::sample_auto(std::uint64_t draw_index) {
   const std::int64_t t0 = steady_us();
+  if (options_.auto_rejection_draws == CensoredSamplerOptions::kAutoByWork) {
+    ActionReport r = sample_auto_by_work(draw_index);
+    r.counters.microseconds = static_cast<double>(steady_us() - t0);
+    return r;
+  }
   const std::string key = shape_key(query_);
   std::int64_t k = options_.auto_rejection_draws;
-  if (k == CensoredSamplerOptions::kAutoByDimension) {
-    k = query_.dim() <= 2 ? kAutoSmallDimDraws : kAutoMaxDraws;
-  } else if (k == CensoredSamplerOptions::kAutoOnline) {
+  if (k == CensoredSamplerOptions::kAutoOnline) {
     std::lock_guard<std::mutex> lock(auto_costs_mutex());
     const AutoCosts& c = auto_costs()[key];
     if (c.tree_n > 0 && c.rejection_n > 0) {
@@ -374,14 +428,80 @@ ActionReport CensoredSampler::sample_auto(std::uint64_t draw_index) {
   return r;
 }
 
+// kAutoByWork: rejection stages and tree stages in turn, the switch only between complete
+// trials. Exact in law (docs/design.md §3.6): every rejection proposal and every tree descent
+// (bound-trials or exact-trials) is one accept/reject trial whose accepted draw, given the
+// trials before it and given that it is accepted, has law π; which kind of trial comes next is
+// a function of the counted work of the failed trials before it (so of their outcomes and the
+// seed, never of the trial about to run); summing over the index of the first accepted trial,
+// the action has law π. A trial is never abandoned half-way: one cut off when its own work ran
+// over a budget would be kept only when it was cheap, biasing the law toward cheap regions.
+// Counted work (auto_work_model), not time, so the schedule is reproducible from the seed.
+ActionReport CensoredSampler::sample_auto_by_work(std::uint64_t draw_index) {
+  const AutoWorkModel m = auto_work_model(query_);
+  // One stream across the rejection stages: its proposals are those of a fixed k.
+  RandomStream rng(options_.seed,
+                   derive_stream(StreamPurpose::kAutoRejection, query_index_, draw_index));
+  SampleCounters spent;       // the rejection stages' work
+  std::int64_t rejected = 0;  // rejection proposals of this action so far
+  std::int64_t stage = kAutoFirstStage;
+  double build = 0.0;  // counted work of building the tree, when this action built it
+  double seen = -1.0, last_trial = m.first_trial;
+  while (true) {
+    const std::int64_t n = std::min(stage, options_.max_proposals - rejected);
+    if (n > 0) {
+      const std::int64_t before = proposals_;
+      ActionReport r = sample_rejection_with(rng, n);
+      rejected += proposals_ - before;
+      if (r.outcome == SampleOutcome::kAction && r.source == ActionSource::kRejection) {
+        r.counters += spent;
+        r.rejection_draws = rejected;
+        return r;
+      }
+      spent += r.counters;
+    }
+    // The tree's share (ski rental): its counted work may reach kAutoTreeShare × the
+    // rejection proposals made so far (unbounded once rejection has used max_proposals). A
+    // trial starts only if the work counted so far plus the last trial's (the first trial's:
+    // a prior) fits in it.
+    const double allowance =
+        rejected >= options_.max_proposals ? kInf : kAutoTreeShare * static_cast<double>(rejected);
+    // Stages grow by a quarter of the proposals so far: geometric, and fine enough that the
+    // tree's turn never lags its share by more than a quarter.
+    stage = std::max(kAutoFirstStage, rejected / 4);
+    if (!walk_) {
+      if (m.first_trial > allowance) continue;
+      make_walk(options_);
+      build = auto_tree_work(m, walk_->constellation().summary().totals);
+      last_trial = std::max(0.0, m.first_trial - build);
+    }
+    std::optional<ActionReport> t = walk_->sample_until(draw_index, [&](const SampleCounters& c) {
+      const double w = build + auto_tree_work(m, c);
+      if (seen >= 0.0 && w > seen) last_trial = w - seen;
+      seen = w;
+      return w + last_trial > allowance;
+    });
+    if (t) {
+      spent.microseconds = 0.0;
+      t->counters += spent;
+      t->rejection_draws = rejected;
+      return std::move(*t);
+    }
+  }
+}
+
 ActionReport CensoredSampler::sample_rejection(std::uint64_t draw_index, std::int64_t max_proposals,
                                                StreamPurpose purpose) {
+  RandomStream rng(options_.seed, derive_stream(purpose, query_index_, draw_index));
+  return sample_rejection_with(rng, max_proposals);
+}
+
+ActionReport CensoredSampler::sample_rejection_with(RandomStream& rng, std::int64_t max_proposals) {
   const std::int64_t t0 = steady_us();
   const std::int64_t deadline =
       options_.time_limit_ms > 0.0 && options_.mode == SamplingMode::kRejection
           ? t0 + static_cast<std::int64_t>(std::ceil(options_.time_limit_ms * 1000.0))
           : 0;
-  RandomStream rng(options_.seed, derive_stream(purpose, query_index_, draw_index));
   const Network& f = *query_.cost;
   const double C = query_.limit;
   ActionReport r;

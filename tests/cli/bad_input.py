@@ -371,7 +371,7 @@ CASES = [
          r"options: samples must be at least 1, got 0"),
     Case("option-auto-draws", "option out of range", ["sample", "{query}", "--mode", "auto",
                                                       "--auto-rejection-draws", "-3"], 3,
-         r"--auto-rejection-draws: must be -2 \(by dimension\), -1 \(online\) or >= 0 \(got -3\)"),
+         r"--auto-rejection-draws: must be -2 \(by counted work\), -1 \(online\) or >= 0 \(got -3\)"),
     Case("option-seed-negative", "option out of range", ["prob", "{data}/cdf-cases/B1.json",
                                                          "--seed", "-1"], 2,
          r"--seed: must be a non-negative integer \(got -1\)"),

@@ -8,23 +8,32 @@
 //   exact      resolve the tree first, then walk: exactly π (node budget → kBudget).
 //   rejection  draw from N on I, keep the first draw with f ≤ C: exactly π, the ground truth and
 //              the baseline. A proposal budget gives outcome kBudget.
-//   auto       docs/design.md §3.6, the front end a training loop should call: k rejection draws
-//              from N on I (from their own stream), and if none is safe the walk with an exact
-//              law (bound-trials, or exact-trials when `law` says so) on the query's tree.
-//              Both stages are exact and independent, so the action's law is exactly π.
-//              k (auto_rejection_draws): by default (kAutoByDimension) a rule of the action
-//              dimension alone, so that a seed fixes every action whatever the timing and the
-//              thread count: k = 64 for d ≤ 2 (ski rental, ½ T_tree / c_rej, with the fresh-tree
-//              first action measured at 30–300 µs against ~1 µs per rejection proposal on the
-//              62→8→8→1 and 68→64→64→1 networks; reports/bench/fresh-targets) and k = 10⁶ for
-//              d ≥ 3 (there a fresh tree was measured slower than rejection at every safe mass
-//              down to 1e-4). kAutoOnline chooses k online instead: k = ⌈½ T_tree / c_rej⌉
-//              clamped to [16, 10⁶] from the running mean wall time of a tree-served action and
-//              of one rejection proposal per network shape in this process (256 until a tree
-//              action has been timed); faster across safe masses, but then the actions depend
-//              on timing and are not reproducible from the seed. k ≥ 0 fixes it.
+//   auto       docs/design.md §3.6, the front end a training loop should call: rejection draws
+//              from N on I (from their own stream) and trials of the walk with an exact law
+//              (bound-trials, or exact-trials when `law` says so) on the query's tree, built
+//              only when first needed. Every rejection proposal and every tree descent is one
+//              complete accept/reject trial, and which kind comes next depends only on the
+//              trials that failed before it, so the action's law is exactly π.
+//              auto_rejection_draws chooses the rule:
+//              kAutoByWork (the default): ski rental on counted work. A rejection proposal is
+//              one unit; the tree's nodes, LP calls, draws and rejected tilted proposals cost
+//              units given by auto_work_model (the network's multiply-adds and the dimension).
+//              192 rejection proposals first; then, in turn, tree trials while the tree's work
+//              plus its last trial's stays within the proposals made so far, and rejection
+//              stages of max(192, a quarter of the proposals so far). No time is measured, so a
+//              seed fixes every action whatever the timing and the thread count. Measured
+//              (bench_censored --fresh-targets, median first action on a fresh tree against the
+//              better of rejection and bound-trials in the same run; 2 shared cores, load 8–9):
+//              0.9–1.2× at safe mass 0.5 and 0.6–1.7× at 1e-2 on 62→8→8→1 and 68→64→64→1
+//              (the former default, 64 draws then the tree, was up to 12× at 1e-2); 1.8–3.1× at
+//              1e-5, where the tree wins and the former default was 1.0–1.7×; AUTO_D12.
+//              k ≥ 0: k draws, then the tree until it serves.
+//              kAutoOnline: k = ⌈½ T_tree / c_rej⌉ clamped to [16, 10⁶] from the running mean
+//              wall time of a tree-served action and of one rejection proposal per network
+//              shape in this process (256 until a tree action has been timed); the actions
+//              then depend on timing and are not reproducible from the seed.
 //              ActionReport::source says which path served (rejection, or a tree source) and
-//              rejection_draws the k used.
+//              rejection_draws the rejection proposals made for the action (k for a fixed k).
 //   linear     Dalal et al. (2018)'s linear safety layer (linear_safety_layer.hpp): draw a from N
 //              on I and project it onto the model's safe half-space. NOT π: the model may be wrong
 //              (the seed paper's point), so the action may be unsafe under f; each action carries
@@ -112,8 +121,9 @@ struct CensoredSamplerOptions {
   // auto: rejection draws before the tree (see the top): k ≥ 0 fixed, kAutoByDimension (the
   // default, reproducible from the seed) or kAutoOnline (from measured time, not reproducible).
   static constexpr std::int64_t kAutoOnline = -1;
-  static constexpr std::int64_t kAutoByDimension = -2;
-  std::int64_t auto_rejection_draws = kAutoByDimension;
+  static constexpr std::int64_t kAutoByWork = -2;
+  static constexpr std::int64_t kAutoByDimension = kAutoByWork;  // its former name
+  std::int64_t auto_rejection_draws = kAutoByWork;
   std::int64_t node_budget = 2'000'000;
   // OpenMP threads for sample_batch; 0: the OpenMP default (omp_get_max_threads()).
   int threads = 0;
@@ -164,6 +174,18 @@ struct QueryResult {
   QueryStats stats;
 };
 
+// auto's work model (kAutoByWork): the cost of the tree's counted work in units of one
+// rejection proposal of the query, a function of the network's shape and the dimension only.
+struct AutoWorkModel {
+  double per_node = 0.0;     // a node created (its bounds and mass)
+  double per_lp = 0.0;       // an LP call
+  double per_draw = 1.0;     // a draw evaluated on f (sampler and forward pass)
+  double per_restart = 0.0;  // a descent ending without a draw (a rejected tilted proposal)
+  double first_trial = 0.0;  // the prior for building the tree and its first trial
+};
+AutoWorkModel auto_work_model(const Query& query);
+double auto_tree_work(const AutoWorkModel& model, const SampleCounters& counters);
+
 // One query with a persistent state across its draws (the constellation for walk/exact, the
 // linear model and box sampler for linear/rejection): later draws on the same query cost less.
 class CensoredSampler {
@@ -191,7 +213,9 @@ class CensoredSampler {
   Eigen::VectorXd draw_in_box(RandomStream& rng, SampleCounters& c);
   ActionReport sample_rejection(std::uint64_t draw_index, std::int64_t max_proposals,
                                 StreamPurpose purpose);
+  ActionReport sample_rejection_with(RandomStream& rng, std::int64_t max_proposals);
   ActionReport sample_auto(std::uint64_t draw_index);
+  ActionReport sample_auto_by_work(std::uint64_t draw_index);
   void make_walk(const CensoredSamplerOptions& o);
   ActionReport sample_linear(std::uint64_t draw_index, LinearActionDetail* detail);
   double rejection_log_normaliser() const;
