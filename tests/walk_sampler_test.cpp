@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -540,6 +541,33 @@ TEST_CASE("bound trials: options and names", "[walk]") {
   CHECK(default_walk_sampler(2, WalkMode::kWalk) == "envelope-2d");
   CHECK(default_walk_sampler(2, WalkMode::kExact) == "exact-2d");
   CHECK(default_walk_sampler(5, WalkMode::kWalk) == "tilting");
+}
+
+TEST_CASE("bound trials in stages: stopping between trials changes no action", "[walk]") {
+  // sample_until stopped before every other descent and resumed gives the actions (bits,
+  // paths, counters) that sample() gives on an identical tree: the stops fall between
+  // complete trials and leave the action's streams where they were.
+  const Query q = query_at(net_of({2, 8, 8, 1}, 1), policy2(), 1e-3);
+  WalkSampler whole(q, bound_trials(2)), staged(q, bound_trials(2));
+  int stops = 0;
+  for (std::uint64_t i = 0; i < 20; ++i) {
+    const ActionReport a = whole.sample(i);
+    bool flip = false;
+    std::optional<ActionReport> b;
+    while (!(b = staged.sample_until(i, [&](const SampleCounters&) { return flip = !flip; })))
+      ++stops;
+    REQUIRE(a.outcome == SampleOutcome::kAction);
+    CHECK(b->outcome == a.outcome);
+    CHECK(b->source == a.source);
+    CHECK(b->action == a.action);
+    CHECK(b->path == a.path);
+    CHECK(b->counters.nodes_expanded == a.counters.nodes_expanded);
+    CHECK(b->counters.draws == a.counters.draws);
+    CHECK(b->counters.restarts == a.counters.restarts);
+  }
+  CHECK(stops > 20);
+  WalkSampler lazy(q, WalkOptions{});
+  CHECK_THROWS_AS(lazy.sample_until(0, [](const SampleCounters&) { return false; }), InvalidInput);
 }
 
 TEST_CASE("the lazy walk: every action is safe, reports are consistent", "[walk]") {
