@@ -26,7 +26,9 @@
 //              better of rejection and bound-trials in the same run; 2 shared cores, load 8–9):
 //              0.9–1.2× at safe mass 0.5 and 0.6–1.7× at 1e-2 on 62→8→8→1 and 68→64→64→1
 //              (the former default, 64 draws then the tree, was up to 12× at 1e-2); 1.8–3.1× at
-//              1e-5, where the tree wins and the former default was 1.0–1.7×; AUTO_D12.
+//              1e-5, where the tree wins and the former default was 1.0–1.7×; at d = 12 (where
+//              the tree starts only after 768 failed proposals) 0.4–1.6× rejection at 0.5 and
+//              1e-2, and 1.2–1.7× the former default (rejection up to 10⁶ draws) at 1e-4.
 //              k ≥ 0: k draws, then the tree until it serves.
 //              kAutoOnline: k = ⌈½ T_tree / c_rej⌉ clamped to [16, 10⁶] from the running mean
 //              wall time of a tree-served action and of one rejection proposal per network
