@@ -791,8 +791,9 @@ void test_frozen_walk(CaseState& s) {
 }
 
 // The exact trial laws on a fresh, growing tree (docs/design.md §3.5, §3.6): walk bound-trials
-// (tilting bounds for d ≥ 3, exact masses for d ≤ 2) and auto with a fixed k = 4 (so that both
-// of its stages serve), against rejection samples of π and the exact leaf law.
+// (tilting bounds for d ≥ 3, exact masses for d ≤ 2), auto with a fixed k = 4 (so that both of
+// its stages serve) and auto with its default rule (by counted work), against rejection samples
+// of π and the exact leaf law.
 void test_trial_laws(CaseState& s, const RejectionSample& rej) {
   const CaseBudget& b = s.budget;
   const int d = s.policy().dim();
@@ -810,20 +811,22 @@ void test_trial_laws(CaseState& s, const RejectionSample& rej) {
       leaf_law_test(s.rec, "bound_trials_leaf_law_vs_exact", draws, s.exact_law.patterns,
                     s.exact_law.probability, s.exact_law.sd);
   }
-  {
+  // auto with k = 4, and with its default rule (rejection and tree stages by counted work).
+  for (const std::int64_t k : {std::int64_t{4}, CensoredSamplerOptions::kAutoByWork}) {
+    const std::string name = k >= 0 ? "auto" : "auto_by_work";
     CensoredSamplerOptions co;
     co.mode = SamplingMode::kAuto;
-    co.auto_rejection_draws = 4;
+    co.auto_rejection_draws = k;
     co.seed = s.tree_options.seed;
     co.split = s.tree_options.split;
     co.bounder = s.tree_options.bounder;
-    CensoredSampler sampler(*s.query, co, 1u << 22);
+    CensoredSampler sampler(*s.query, co, k >= 0 ? 1u << 22 : 1u << 23);
     const Draws draws = draw_actions(sampler, s.cost(), s.box(), s.limit, b.sampler_draws, 0);
-    check_draws(s, "auto", draws, b.sampler_draws, false);
-    compare_samples(s.rec, "auto", draws, rej.usable ? &rej.draws : nullptr, &rej.patterns, b,
-                    s.spec.seed, 15);
+    check_draws(s, name, draws, b.sampler_draws, false);
+    compare_samples(s.rec, name, draws, rej.usable ? &rej.draws : nullptr, &rej.patterns, b,
+                    s.spec.seed, k >= 0 ? 15 : 16);
     if (!s.leaves.empty())
-      leaf_law_test(s.rec, "auto_leaf_law_vs_exact", draws, s.exact_law.patterns,
+      leaf_law_test(s.rec, name + "_leaf_law_vs_exact", draws, s.exact_law.patterns,
                     s.exact_law.probability, s.exact_law.sd);
   }
 }
