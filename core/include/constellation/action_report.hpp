@@ -54,7 +54,8 @@ struct ActionReport {
   double log_path_probability = 0.0;
   // Log-density of the action under the law the sampler used at that moment (docs/design.md §3).
   double log_density = std::numeric_limits<double>::quiet_NaN();
-  // auto mode: the rejection draws tried before the tree (k); −1 in the other modes.
+  // auto mode: the rejection proposals made for this action (by counted work), or k (a fixed
+  // or online k); −1 in the other modes.
   std::int64_t rejection_draws = -1;
   SampleCounters counters;
 };

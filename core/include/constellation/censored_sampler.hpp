@@ -20,7 +20,8 @@
 //              units given by auto_work_model (the network's multiply-adds and the dimension).
 //              192 rejection proposals first; then, in turn, tree trials while the tree's work
 //              plus its last trial's stays within the proposals made so far, and rejection
-//              stages of max(192, a quarter of the proposals so far). No time is measured, so a
+//              stages of max(192, a quarter of the proposals so far); after max_proposals
+//              rejection proposals only the tree goes on. No time is measured, so a
 //              seed fixes every action whatever the timing and the thread count. Measured
 //              (bench_censored --fresh-targets, median first action on a fresh tree against the
 //              better of rejection and bound-trials in the same run; 2 shared cores, load 8–9):
