@@ -69,7 +69,7 @@ std::string shape_key(const Query& q) {
 constexpr std::int64_t kAutoMinDraws = 16, kAutoMaxDraws = 1'000'000, kAutoPriorDraws = 256;
 
 // kAutoByWork (censored_sampler.hpp, docs/design.md §3.6): the first rejection stage (the tree
-// never runs before it fails: at safe mass 1e-2 that is 15 % of the actions), and the tree's
+// never runs before it fails: 0.99¹⁹² ≈ 15 % of the actions at safe mass 1e-2), and the tree's
 // share of the work (its counted work is kept within this multiple of the rejection proposals
 // made so far: ski rental, about (1 + share) × the cheaper stage).
 constexpr std::int64_t kAutoFirstStage = 192;
@@ -101,8 +101,9 @@ double forward_macs(const Network& f) {
 // proposal of this query (a box draw and a forward pass), from the network's multiply-adds and
 // the dimension only, so that the schedule is a function of the seed. The nanosecond figures
 // are fits to the release build on the fresh-tree benchmark networks (62→8→8→1 and
-// 68→64→64→1 at d = 2, 72→64→64→1 and 116→64→64→1 at d = 12; bench_censored --fresh-targets);
-// only their ratios matter.
+// 68→64→64→1 at d = 2, 72→64→64→1 and 116→64→64→1 at d = 12; bench_censored --fresh-targets,
+// mean time against mean counters, on 2 shared cores at load 7–9); only their ratios matter.
+// The proposal's figures come from auto's own rejection stages, whose blocks are small.
 AutoWorkModel auto_work_model(const Query& q) {
   const double F = forward_macs(*q.cost);
   const double d = q.dim();
