@@ -1393,8 +1393,12 @@ def fresh_verdicts(runs):
 def section_fresh_targets(R, fresh_dir):
     """The first action on a fresh tree (a new query per action, as a training loop pays it)."""
     runs = {}
-    for name in ("d2.txt", "d12.txt"):
-        runs.update(read_fresh_runs(os.path.join(fresh_dir, name)))
+    # per size the run of the current default rule of auto (the first file present)
+    for names in (("d2.txt",), ("d12_auto_by_work.txt", "d12.txt")):
+        path = next((os.path.join(fresh_dir, n) for n in names
+                     if os.path.exists(os.path.join(fresh_dir, n))), None)
+        if path:
+            runs.update(read_fresh_runs(path))
     R.add("## First action on a fresh tree: the training-loop targets")
     R.add()
     if not runs:
@@ -1406,8 +1410,8 @@ def section_fresh_targets(R, fresh_dir):
           "three networks per size: the shipped one and two seeded ones with other states. "
           "Raw runs, their load and the calibration of each safe-mass level are in "
           "`reports/bench/fresh-targets/` (README there). Verdicts are per network: a target "
-          "holds only where every row says met. `auto` at d ≥ 3 uses its reproducible default "
-          "(rejection first, the tree after 10⁶ proposals), so there it is rejection's cost.")
+          "holds only where every row says met. `auto` is its default rule by counted work "
+          "(docs/design.md §3.6).")
     R.add()
     rows = fresh_verdicts(runs)
     R.add(table(["target", "network", "measured (median)", "verdict"], rows))
