@@ -34,15 +34,4 @@ std::string_view to_string(SampleOutcome s) {
   return "unknown";
 }
 
-SampleCounters& SampleCounters::operator+=(const SampleCounters& o) {
-  nodes_expanded += o.nodes_expanded;
-  bound_calls += o.bound_calls;
-  mass_calls += o.mass_calls;
-  lp_calls += o.lp_calls;
-  draws += o.draws;
-  restarts += o.restarts;
-  microseconds += o.microseconds;
-  return *this;
-}
-
 }  // namespace constellation

@@ -10,6 +10,7 @@
 
 #include "constellation/error.hpp"
 #include "constellation/normal.hpp"
+#include "constellation/tilting.hpp"
 
 namespace constellation {
 namespace {

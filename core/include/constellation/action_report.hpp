@@ -10,6 +10,8 @@
 #include <string_view>
 #include <vector>
 
+#include "constellation/sample_counters.hpp"
+
 namespace constellation {
 
 enum class ActionSource {
@@ -29,18 +31,6 @@ enum class SampleOutcome {
   kBudget,        // the node budget or the proposal budget was exhausted without an action
 };
 std::string_view to_string(SampleOutcome s);
-
-// Work counters; summed over a batch by operator+=.
-struct SampleCounters {
-  std::int64_t nodes_expanded = 0;  // stars created in the tree
-  std::int64_t bound_calls = 0;
-  std::int64_t mass_calls = 0;
-  std::int64_t lp_calls = 0;
-  std::int64_t draws = 0;     // truncated or plain Gaussian draws evaluated
-  std::int64_t restarts = 0;  // walk restarts after discovering unsafe mass
-  double microseconds = 0.0;  // wall time of this action
-  SampleCounters& operator+=(const SampleCounters& o);
-};
 
 struct ActionReport {
   SampleOutcome outcome = SampleOutcome::kAction;

@@ -50,7 +50,6 @@
 #include <string_view>
 #include <vector>
 
-#include "constellation/action_report.hpp"
 #include "constellation/bounds.hpp"
 #include "constellation/gaussian.hpp"
 #include "constellation/linear_constraints.hpp"
@@ -60,6 +59,7 @@
 #include "constellation/polytope.hpp"
 #include "constellation/query.hpp"
 #include "constellation/rng.hpp"
+#include "constellation/sample_counters.hpp"
 #include "constellation/star.hpp"
 
 namespace constellation {

@@ -34,6 +34,7 @@
 #include "constellation/gaussian.hpp"
 #include "constellation/linear_constraints.hpp"
 #include "constellation/rng.hpp"
+#include "constellation/warm_start.hpp"
 
 namespace constellation {
 
@@ -110,12 +111,6 @@ struct EstimatorOptions {
   bool has_error_target() const { return abs_error > 0.0 || rel_error > 0.0; }
   // Names the invalid field and constraint; empty string when valid.
   std::string validate() const;
-};
-
-// Opaque per-node set-up an estimator may keep (e.g. the tilting saddle point) so that a child
-// region, which differs from its parent by one row, can warm-start from its parent's.
-struct WarmStart {
-  virtual ~WarmStart() = default;
 };
 
 class MassEstimator {

@@ -16,8 +16,8 @@
 
 #include "constellation/gaussian.hpp"
 #include "constellation/linear_constraints.hpp"
-#include "constellation/mass_estimator.hpp"
 #include "constellation/rng.hpp"
+#include "constellation/warm_start.hpp"
 
 namespace constellation {
 

@@ -70,10 +70,11 @@
 #include "constellation/action_report.hpp"
 #include "constellation/constellation.hpp"
 #include "constellation/query.hpp"
-#include "constellation/tilting.hpp"
 #include "constellation/truncated_sampler.hpp"
 
 namespace constellation {
+
+class TiltingSampler;
 
 enum class WalkMode { kWalk, kExact };
 std::string_view to_string(WalkMode m);
