@@ -24,30 +24,47 @@
 namespace constellation::app {
 namespace {
 
+// The flags that name a value or a count for several fields are parsed into `sampler` in run():
+// --mode, --projection, --law (walk.law) and --opportunistic (set_opportunistic_draws).
 struct SampleCliOptions {
   std::string query;
   std::string mode = "walk";
   std::string projection = "largest-multiplier";
+  std::string law = std::string(to_string(WalkOptions{}.law));
+  int opportunistic = -1;
   bool list = false;
   bool fresh = false;
   CensoredSamplerOptions sampler;
 };
 
-json options_json(const CensoredSamplerOptions& o) {
+json options_json(const SampleCliOptions& cli) {
+  const CensoredSamplerOptions& o = cli.sampler;
+  const ConstellationOptions& tree = o.walk.tree;
   return {{"mode", std::string(to_string(o.mode))},
           {"count", o.count},
           {"seed", o.seed},
           {"time_limit_ms", o.time_limit_ms},
-          {"split", o.split},
-          {"estimator", o.estimator.empty() ? "default" : o.estimator},
-          {"bounder", o.bounder},
-          {"sampler", o.sampler.empty() ? "default" : o.sampler},
-          {"opportunistic", o.opportunistic},
-          {"law", o.law},
-          {"node_budget", o.node_budget},
+          {"split", tree.split},
+          {"estimator", tree.estimator.empty() ? "default" : tree.estimator},
+          {"bounder", tree.bounder},
+          {"sampler", o.walk.sampler.empty() ? "default" : o.walk.sampler},
+          {"opportunistic", cli.opportunistic},
+          {"law", std::string(to_string(o.walk.law))},
+          {"node_budget", tree.node_budget},
           {"max_proposals", o.max_proposals},
           {"auto_rejection_draws", o.auto_rejection_draws},
           {"projection", std::string(to_string(o.projection))}};
+}
+
+// An options message ("walk.tree.node_budget: ...") with the field named as its flag
+// ("--node-budget: ..."): every flag is named after the last part of its field's path.
+std::string flag_message(std::string why) {
+  const auto colon = why.find(':');
+  if (colon == std::string::npos) return why;
+  std::string field = why.substr(0, colon);
+  if (const auto dot = field.rfind('.'); dot != std::string::npos) field.erase(0, dot + 1);
+  std::replace(field.begin(), field.end(), '_', '-');
+  return "--" + field + why.substr(colon);
 }
 
 int run(SampleCliOptions& o) {
@@ -66,19 +83,20 @@ int run(SampleCliOptions& o) {
   if (o.query.empty()) throw InvalidInput("sample: QUERY.json: missing (or give --list)");
   o.sampler.mode = sampling_mode_from_string(o.mode, "--mode");
   o.sampler.projection = projection_method_from_string(o.projection, "--projection");
-  if (std::string why = o.sampler.validate(); !why.empty()) {
-    // validate() names the struct field ("time_limit_ms: ..."); name the option instead.
-    const auto colon = why.find(':');
-    std::replace(why.begin(), why.begin() + static_cast<std::ptrdiff_t>(colon), '_', '-');
-    throw InvalidInput("--" + why);
-  }
+  o.sampler.walk.law = walk_law_from_string(o.law, "--law");
+  if (const std::string why = set_opportunistic_draws(o.sampler.walk, o.opportunistic);
+      !why.empty())
+    throw InvalidInput(flag_message(why));
+  // validate() names the struct field; name the option instead.
+  if (const std::string why = o.sampler.validate(); !why.empty())
+    throw InvalidInput(flag_message(why));
   const Query q = load_query(o.query);
   const QueryResult r =
       o.fresh ? sample_query_fresh(q, o.sampler, 0) : sample_query(q, o.sampler, 0);
   json report = output_envelope("sample", 1);
   report["seed"] = o.sampler.seed;
   report["query"] = o.query;
-  report["options"] = options_json(o.sampler);
+  report["options"] = options_json(o);
   report["options"]["fresh"] = o.fresh;
   report.update(query_result_json(r, q.limit));
   print_json(report);
@@ -90,6 +108,7 @@ const RegisterCommand kRegister{Command{
     [](CLI::App& app) -> std::function<int()> {
       auto o = std::make_shared<SampleCliOptions>();
       CensoredSamplerOptions& s = o->sampler;
+      ConstellationOptions& tree = s.walk.tree;
       app.add_option("query", o->query, "QUERY.json (see README, \"Queries\")");
       app.add_option("--mode", o->mode, "walk | exact | rejection | linear | auto")
           ->capture_default_str();
@@ -99,20 +118,21 @@ const RegisterCommand kRegister{Command{
                      "per-action limit; at the limit the least-unsafe draw is returned, flagged "
                      "fallback (0: none)")
           ->capture_default_str();
-      app.add_option("--split", s.split, "splitting strategy (--list)")->capture_default_str();
-      app.add_option("--estimator", s.estimator, "mass estimator (--list; default by dimension)");
-      app.add_option("--bounder", s.bounder, "bounding method (--list)")->capture_default_str();
-      app.add_option("--sampler", s.sampler,
+      app.add_option("--split", tree.split, "splitting strategy (--list)")->capture_default_str();
+      app.add_option("--estimator", tree.estimator,
+                     "mass estimator (--list; default by dimension)");
+      app.add_option("--bounder", tree.bounder, "bounding method (--list)")->capture_default_str();
+      app.add_option("--sampler", s.walk.sampler,
                      "truncated sampler of the walk's terminal nodes (--list; default by "
                      "dimension)");
-      app.add_option("--opportunistic", s.opportunistic,
+      app.add_option("--opportunistic", o->opportunistic,
                      "opportunistic draws per visited node (-1: defaults)")
           ->capture_default_str();
-      app.add_option("--law", s.law,
+      app.add_option("--law", o->law,
                      "walk: algorithm1 (the paper's) | exact-trials | bound-trials (exact "
                      "censoring on any tree; --list)")
           ->capture_default_str();
-      app.add_option("--node-budget", s.node_budget, "nodes in the tree at most")
+      app.add_option("--node-budget", tree.node_budget, "nodes in the tree at most")
           ->capture_default_str();
       app.add_option("--max-proposals", s.max_proposals, "rejection: proposals per action")
           ->capture_default_str();

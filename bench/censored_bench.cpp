@@ -230,7 +230,7 @@ void check_actions(const std::vector<ActionReport>& actions, const Query& q, Sam
 void BM_Fresh(benchmark::State& state, const Level* L, SamplingMode mode, std::string where) {
   CensoredSamplerOptions o;
   o.mode = mode;
-  o.sampler = walk_sampler();
+  o.walk.sampler = walk_sampler();
   std::uint64_t index = 0;
   std::int64_t unsafe = 0, expanded = 0;
   std::vector<ActionReport> keep;
@@ -256,7 +256,7 @@ void BM_Amortised(benchmark::State& state, const Level* L, SamplingMode mode, in
                   std::string where) {
   CensoredSamplerOptions o;
   o.mode = mode;
-  o.sampler = walk_sampler();
+  o.walk.sampler = walk_sampler();
   std::uint64_t index = 0;
   std::int64_t unsafe = 0;
   std::vector<ActionReport> keep;
@@ -282,7 +282,7 @@ void BM_Batch(benchmark::State& state, const Level* L, SamplingMode mode, int th
   const std::vector<Query> queries(B, L->query);
   CensoredSamplerOptions o;
   o.mode = mode;
-  o.sampler = walk_sampler();
+  o.walk.sampler = walk_sampler();
   o.threads = threads;
   std::vector<QueryResult> last;
   for (auto _ : state) {
@@ -559,7 +559,7 @@ struct FreshRun {
     if (mode == "walk") o.mode = SamplingMode::kWalk;
     if (mode == "bound-trials") {
       o.mode = SamplingMode::kWalk;
-      o.law = "bound-trials";
+      o.walk.law = WalkLaw::kBoundTrials;
     }
     if (mode == "auto") o.mode = SamplingMode::kAuto;
     return o;

@@ -40,7 +40,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   o.mode = mode;
   o.seed = in.ConsumeIntegral<std::uint32_t>();
   o.time_limit_ms = 20.0;
-  o.node_budget = 2000;
+  o.walk.tree.node_budget = 2000;
   o.max_proposals = 20000;
   o.threads = 1;
   if (mode == SamplingMode::kAuto) o.auto_rejection_draws = in.ConsumeIntegralInRange<int>(0, 8);

@@ -24,6 +24,7 @@
 #include "constellation/split_strategy.hpp"
 #include "constellation/studies/arrangement.hpp"
 #include "constellation/studies/unit_costs.hpp"
+#include "constellation/walk_sampler.hpp"
 
 namespace constellation::studies {
 namespace {
@@ -254,12 +255,13 @@ WalkRun draw_walk_actions(const ComplexityStudyOptions& o, const Query& q, int k
   CensoredSamplerOptions so;
   so.mode = SamplingMode::kWalk;
   so.seed = o.seed;
-  so.split = o.split;
-  so.bounder = o.bounder;
-  so.estimator = o.estimator;
-  so.opportunistic = k;
-  so.node_budget = o.node_budget;
   so.time_limit_ms = o.time_limit_ms;
+  so.walk.tree.split = o.split;
+  so.walk.tree.bounder = o.bounder;
+  so.walk.tree.estimator = o.estimator;
+  so.walk.tree.node_budget = o.node_budget;
+  if (const std::string why = set_opportunistic_draws(so.walk, k); !why.empty())
+    throw InvalidInput(why);
   WalkRun w;
   const auto t0 = Clock::now();
   CensoredSampler sampler(q, so, 0);

@@ -69,19 +69,29 @@ TEST_CASE("options validate() names the invalid field", "[censored]") {
   CHECK_THAT(why([](auto& o) { o.time_limit_ms = -1; }), Catch::StartsWith("time_limit_ms:"));
   CHECK_THAT(why([](auto& o) { o.time_limit_ms = std::nan(""); }),
              Catch::StartsWith("time_limit_ms:"));
-  CHECK_THAT(why([](auto& o) { o.split = "random"; }),
-             Catch::StartsWith("split:") && Catch::Contains("widest-bound"));
-  CHECK_THAT(why([](auto& o) { o.estimator = "magic"; }),
-             Catch::StartsWith("estimator:") && Catch::Contains("tilting"));
-  CHECK_THAT(why([](auto& o) { o.bounder = "zonotope"; }),
-             Catch::StartsWith("bounder:") && Catch::Contains("deeppoly"));
-  CHECK_THAT(why([](auto& o) { o.opportunistic = -2; }), Catch::StartsWith("opportunistic:"));
-  CHECK_THAT(why([](auto& o) { o.node_budget = 0; }), Catch::StartsWith("node_budget:"));
+  CHECK_THAT(why([](auto& o) { o.walk.tree.split = "random"; }),
+             Catch::StartsWith("walk.tree.split:") && Catch::Contains("widest-bound"));
+  CHECK_THAT(why([](auto& o) { o.walk.tree.estimator = "magic"; }),
+             Catch::StartsWith("walk.tree.estimator:") && Catch::Contains("tilting"));
+  CHECK_THAT(why([](auto& o) { o.walk.tree.bounder = "zonotope"; }),
+             Catch::StartsWith("walk.tree.bounder:") && Catch::Contains("deeppoly"));
+  CHECK_THAT(why([](auto& o) { o.walk.sampler = "magic"; }),
+             Catch::StartsWith("walk.sampler:") && Catch::Contains("tilting"));
+  CHECK_THAT(why([](auto& o) { o.walk.tree.node_budget = 0; }),
+             Catch::StartsWith("walk.tree.node_budget:"));
+  CHECK_THAT(why([](auto& o) { o.walk.root_draws = -1; }), Catch::StartsWith("walk.root_draws:"));
+  // The walk's fields set from this struct's own (one home each) are rejected when set here.
+  CHECK_THAT(why([](auto& o) { o.walk.mode = WalkMode::kExact; }), Catch::StartsWith("walk.mode:"));
+  CHECK_THAT(why([](auto& o) { o.walk.tree.seed = 1; }), Catch::StartsWith("walk.tree.seed:"));
+  CHECK_THAT(why([](auto& o) { o.walk.tree.query_id = 1; }),
+             Catch::StartsWith("walk.tree.query_id:"));
+  CHECK_THAT(why([](auto& o) { o.walk.time_limit_ms = 1.0; }),
+             Catch::StartsWith("walk.time_limit_ms:"));
   CHECK_THAT(why([](auto& o) { o.threads = -1; }), Catch::StartsWith("threads:"));
   CHECK_THAT(why([](auto& o) { o.max_proposals = 0; }), Catch::StartsWith("max_proposals:"));
   const Query q = shipped("small_2x4x1.json");
   CensoredSamplerOptions bad;
-  bad.split = "random";
+  bad.walk.tree.split = "random";
   CHECK_THROWS_WITH(CensoredSampler(q, bad), Catch::Contains("split"));
   CHECK_THROWS_WITH(sample_batch(std::span<const Query>(&q, 1), bad), Catch::Contains("split"));
 }
@@ -492,7 +502,7 @@ TEST_CASE("batch: a bad query is reported with its index after the loop", "[cens
 TEST_CASE("a persistent sampler reuses its tree across draws", "[censored]") {
   const Query q = shipped("point_62x8x8x1_1e-4.json");
   CensoredSamplerOptions o;
-  o.opportunistic = 0;
+  REQUIRE(set_opportunistic_draws(o.walk, 0).empty());
   CensoredSampler s(q, o);
   const ActionReport first = s.sample(0);
   REQUIRE(first.outcome == SampleOutcome::kAction);

@@ -377,6 +377,32 @@ TEST_CASE("exact trials draw from π on frozen, partly built and growing trees",
   CHECK(walk_law_from_string("exact-trials") == WalkLaw::kExactTrials);
   CHECK(to_string(WalkLaw::kAlgorithm1) == "algorithm1");
   CHECK_THROWS_AS(walk_law_from_string("x"), InvalidInput);
+  CHECK_THROWS_WITH(walk_law_from_string("x"), Catch::StartsWith("unknown walk law 'x'"));
+  CHECK_THROWS_WITH(walk_law_from_string("x", "--law"),
+                    Catch::StartsWith("--law: unknown walk law 'x' (known: algorithm1, "));
+}
+
+TEST_CASE("one opportunistic count sets the three draw counts the law allows", "[walk]") {
+  WalkOptions o;
+  const WalkOptions defaults;
+  CHECK(set_opportunistic_draws(o, -1).empty());
+  CHECK(o.root_draws == defaults.root_draws);
+  CHECK(o.frontier_draws == defaults.frontier_draws);
+  CHECK(o.interior_draws == defaults.interior_draws);
+  CHECK(set_opportunistic_draws(o, 3).empty());
+  CHECK((o.root_draws == 3 && o.frontier_draws == 3 && o.interior_draws == 3));
+  for (WalkLaw law : {WalkLaw::kExactTrials, WalkLaw::kBoundTrials}) {
+    CAPTURE(to_string(law));
+    WalkOptions t;
+    t.law = law;
+    CHECK(set_opportunistic_draws(t, 2).empty());
+    CHECK((t.root_draws == 2 && t.frontier_draws == 2 && t.interior_draws == 0));
+    CHECK(t.validate().empty());  // no interior draws under a trial law
+  }
+  WalkOptions bad;
+  CHECK_THAT(set_opportunistic_draws(bad, -2),
+             Catch::StartsWith("opportunistic: must be -1 (defaults) or >= 0 (got -2)"));
+  CHECK(bad.root_draws == defaults.root_draws);  // nothing set
 }
 
 namespace {

@@ -815,8 +815,8 @@ void test_trial_laws(CaseState& s, const RejectionSample& rej) {
     co.mode = SamplingMode::kAuto;
     co.auto_rejection_draws = 4;
     co.seed = s.tree_options.seed;
-    co.split = s.tree_options.split;
-    co.bounder = s.tree_options.bounder;
+    co.walk.tree.split = s.tree_options.split;
+    co.walk.tree.bounder = s.tree_options.bounder;
     CensoredSampler sampler(*s.query, co, 1u << 22);
     const Draws draws = draw_actions(sampler, s.cost(), s.box(), s.limit, b.sampler_draws, 0);
     check_draws(s, "auto", draws, b.sampler_draws, false);
@@ -1104,8 +1104,8 @@ void check_batch_threads(CaseState& s) {
   so.mode = SamplingMode::kWalk;
   so.count = 6;
   so.seed = s.spec.seed;
-  so.node_budget = s.budget.repro_node_budget_for(s.dim());
-  so.estimator = s.tree_options.estimator;
+  so.walk.tree.node_budget = s.budget.repro_node_budget_for(s.dim());
+  so.walk.tree.estimator = s.tree_options.estimator;
   so.threads = 1;
   const std::vector<QueryResult> r1 = sample_batch(queries, so);
   so.threads = 2;

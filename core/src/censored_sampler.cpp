@@ -11,11 +11,9 @@
 #include <map>
 #include <mutex>
 
-#include "constellation/bounds.hpp"
 #include "constellation/error.hpp"
 #include "constellation/mass_estimator.hpp"
 #include "constellation/normal.hpp"
-#include "constellation/split_strategy.hpp"
 #include "constellation/truncated_sampler.hpp"
 #include "constellation/walk_sampler.hpp"
 
@@ -29,10 +27,6 @@ std::int64_t steady_us() {
   return std::chrono::duration_cast<std::chrono::microseconds>(
              std::chrono::steady_clock::now().time_since_epoch())
       .count();
-}
-
-bool contains_name(const std::vector<std::string>& names, const std::string& name) {
-  return std::find(names.begin(), names.end(), name) != names.end();
 }
 
 std::string join(const std::vector<std::string>& names) {
@@ -107,26 +101,17 @@ std::string CensoredSamplerOptions::validate() const {
   if (!std::isfinite(time_limit_ms) || time_limit_ms < 0.0)
     return fmt::format("time_limit_ms: must be a finite number >= 0, 0 for none (got {})",
                        time_limit_ms);
-  if (!contains_name(split_strategy_names(), split))
-    return fmt::format("split: unknown splitting strategy '{}' (known: {})", split,
-                       join(split_strategy_names()));
-  if (!estimator.empty() && !contains_name(mass_estimator_names(), estimator))
-    return fmt::format("estimator: unknown mass estimator '{}' (known: {})", estimator,
-                       join(mass_estimator_names()));
-  if (const auto laws = walk_law_names(); !contains_name(laws, law))
-    return fmt::format("law: unknown walk law '{}' (known: {})", law, join(laws));
+  // The walk's fields that this struct's own fields set (make_walk): one home each.
+  if (walk.mode != WalkMode::kWalk)
+    return "walk.mode: set from mode (walk or exact), leave it at walk";
+  if (walk.tree.seed != 0) return "walk.tree.seed: set from seed, leave it 0";
+  if (walk.tree.query_id != 0) return "walk.tree.query_id: set from the query index, leave it 0";
+  if (walk.time_limit_ms) return "walk.time_limit_ms: set from time_limit_ms, leave it empty";
+  if (const std::string e = walk.validate(); !e.empty()) return "walk." + e;
   if (auto_rejection_draws < kAutoByDimension)
     return fmt::format(
         "auto_rejection_draws: must be -2 (by dimension), -1 (online) or >= 0 (got {})",
         auto_rejection_draws);
-  if (!contains_name(bounder_names(), bounder))
-    return fmt::format("bounder: unknown bounder '{}' (known: {})", bounder, join(bounder_names()));
-  if (!sampler.empty() && !contains_name(truncated_sampler_names(), sampler))
-    return fmt::format("sampler: unknown truncated sampler '{}' (known: {})", sampler,
-                       join(truncated_sampler_names()));
-  if (opportunistic < -1)
-    return fmt::format("opportunistic: must be -1 (defaults) or >= 0 (got {})", opportunistic);
-  if (node_budget < 1) return fmt::format("node_budget: must be at least 1 (got {})", node_budget);
   if (threads < 0) return fmt::format("threads: must be >= 0, 0 for the default (got {})", threads);
   if (max_proposals < 1)
     return fmt::format("max_proposals: must be at least 1 (got {})", max_proposals);
@@ -180,8 +165,9 @@ struct CensoredSampler::BoxSampler {
     }
     kind = 1.0 - outside >= kMinPlainBoxMass ? Kind::kPlain : Kind::kTilting;
     if (kind == Kind::kTilting) tilting = make_truncated_sampler("tilting");
-    const auto est = make_mass_estimator(
-        o.estimator.empty() ? default_tree_estimator(d) : o.estimator, EstimatorOptions{});
+    const std::string& name = o.walk.tree.estimator;
+    const auto est =
+        make_mass_estimator(name.empty() ? default_tree_estimator(d) : name, EstimatorOptions{});
     RandomStream rng(o.seed, derive_stream(StreamPurpose::kMassEstimate, query_index,
                                            std::numeric_limits<std::uint64_t>::max()));
     log_mass = est->estimate(q.policy, constraints, rng).log_probability;
@@ -264,27 +250,17 @@ CensoredSampler::CensoredSampler(const Query& query, const CensoredSamplerOption
 }
 
 void CensoredSampler::make_walk(const CensoredSamplerOptions& o) {
-  WalkOptions w;
+  WalkOptions w = o.walk;
   w.mode = o.mode == SamplingMode::kExact ? WalkMode::kExact : WalkMode::kWalk;
-  w.tree.split = o.split;
-  w.tree.estimator = o.estimator;
-  w.tree.bounder = o.bounder;
-  w.tree.node_budget = o.node_budget;
   w.tree.seed = o.seed;
   w.tree.query_id = query_index_;
-  if (!o.sampler.empty()) w.sampler = o.sampler;
   if (o.time_limit_ms > 0.0) w.time_limit_ms = o.time_limit_ms;
-  w.law = walk_law_from_string(o.law);
   if (o.mode == SamplingMode::kAuto) {
     // An exact law; the root's draws are the rejection stage already.
     if (w.law != WalkLaw::kExactTrials) w.law = WalkLaw::kBoundTrials;
     w.root_draws = 0;
     w.frontier_draws = 0;
     w.interior_draws = 0;
-  } else if (o.opportunistic >= 0) {
-    w.root_draws = o.opportunistic;
-    w.frontier_draws = o.opportunistic;
-    w.interior_draws = w.law == WalkLaw::kAlgorithm1 ? o.opportunistic : 0;
   }
   walk_ = std::make_unique<WalkSampler>(query_, std::move(w));
 }

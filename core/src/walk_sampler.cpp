@@ -67,11 +67,22 @@ std::string_view to_string(WalkLaw l) {
 
 std::vector<std::string> walk_law_names() { return {"algorithm1", "exact-trials", "bound-trials"}; }
 
-WalkLaw walk_law_from_string(std::string_view name) {
+WalkLaw walk_law_from_string(std::string_view name, std::string_view option) {
   for (WalkLaw l : {WalkLaw::kAlgorithm1, WalkLaw::kExactTrials, WalkLaw::kBoundTrials})
     if (to_string(l) == name) return l;
-  throw InvalidInput(
-      fmt::format("unknown walk law '{}' (known: {})", name, fmt::join(walk_law_names(), ", ")));
+  throw InvalidInput(fmt::format("{}{}unknown walk law '{}' (known: {})", option,
+                                 option.empty() ? "" : ": ", name,
+                                 fmt::join(walk_law_names(), ", ")));
+}
+
+std::string set_opportunistic_draws(WalkOptions& o, int k) {
+  if (k < -1) return fmt::format("opportunistic: must be -1 (defaults) or >= 0 (got {})", k);
+  if (k >= 0) {
+    o.root_draws = k;
+    o.frontier_draws = k;
+    o.interior_draws = o.law == WalkLaw::kAlgorithm1 ? k : 0;
+  }
+  return {};
 }
 
 std::string default_walk_sampler(int d, WalkMode mode) {

@@ -117,51 +117,77 @@ Query make_entry(const CensorInputs& in, std::size_t q_index,
 }
 
 // The keyword arguments censor() takes beyond the named ones, each with the setter of its
-// CensoredSamplerOptions field (None leaves the field at the batch API's default). One table,
-// one pass over the given keywords: no per-call lookups of absent names.
-using Setter = void (*)(py::handle, CensoredSamplerOptions&);
+// CensoredSamplerOptions field (None leaves the field at the batch API's default); `law` and
+// `opportunistic` set the walk options (walk.law; the draw counts, set_opportunistic_draws).
+// One table, one pass over the given keywords: no per-call lookups of absent names.
+struct ParsedOptions {
+  CensoredSamplerOptions o = censor_defaults();  // the batch API's defaults; None leaves them
+  int opportunistic = -1;                        // applied after the pass: it depends on the law
+};
+using Setter = void (*)(py::handle, ParsedOptions&);
 struct Keyword {
   std::string_view name;
   Setter set;
 };
 const std::vector<Keyword>& keywords() {
-  using O = CensoredSamplerOptions;
+  using P = ParsedOptions;
   static const std::vector<Keyword> k{
       {"mode",
-       [](py::handle v, O& o) {
+       [](py::handle v, P& p) {
          std::string name;
          set_string(v, "mode", name);
-         if (!v.is_none()) o.mode = sampling_mode_from_string(name, "mode");
+         if (!v.is_none()) p.o.mode = sampling_mode_from_string(name, "mode");
        }},
       {"seed",
-       [](py::handle v, O& o) {
-         if (!v.is_none()) o.seed = as_seed(v, "seed");
+       [](py::handle v, P& p) {
+         if (!v.is_none()) p.o.seed = as_seed(v, "seed");
        }},
       {"time_limit_ms",
-       [](py::handle v, O& o) { set_double(v, "time_limit_ms", o.time_limit_ms); }},
-      {"count", [](py::handle v, O& o) { set_int(v, "count", o.count); }},
-      {"threads", [](py::handle v, O& o) { set_int(v, "threads", o.threads); }},
-      {"split", [](py::handle v, O& o) { set_string(v, "split", o.split); }},
-      {"estimator", [](py::handle v, O& o) { set_string(v, "estimator", o.estimator); }},
-      {"bounder", [](py::handle v, O& o) { set_string(v, "bounder", o.bounder); }},
-      {"sampler", [](py::handle v, O& o) { set_string(v, "sampler", o.sampler); }},
-      {"opportunistic", [](py::handle v, O& o) { set_int(v, "opportunistic", o.opportunistic); }},
-      {"law", [](py::handle v, O& o) { set_string(v, "law", o.law); }},
-      {"node_budget", [](py::handle v, O& o) { set_int64(v, "node_budget", o.node_budget); }},
-      {"max_proposals", [](py::handle v, O& o) { set_int64(v, "max_proposals", o.max_proposals); }},
+       [](py::handle v, P& p) { set_double(v, "time_limit_ms", p.o.time_limit_ms); }},
+      {"count", [](py::handle v, P& p) { set_int(v, "count", p.o.count); }},
+      {"threads", [](py::handle v, P& p) { set_int(v, "threads", p.o.threads); }},
+      {"split", [](py::handle v, P& p) { set_string(v, "split", p.o.walk.tree.split); }},
+      {"estimator",
+       [](py::handle v, P& p) { set_string(v, "estimator", p.o.walk.tree.estimator); }},
+      {"bounder", [](py::handle v, P& p) { set_string(v, "bounder", p.o.walk.tree.bounder); }},
+      {"sampler", [](py::handle v, P& p) { set_string(v, "sampler", p.o.walk.sampler); }},
+      {"opportunistic", [](py::handle v, P& p) { set_int(v, "opportunistic", p.opportunistic); }},
+      {"law",
+       [](py::handle v, P& p) {
+         std::string name;
+         set_string(v, "law", name);
+         if (v.is_none()) return;
+         try {
+           p.o.walk.law = walk_law_from_string(name, "law");
+         } catch (const InvalidInput& e) {
+           throw py::value_error(std::string("censor: ") + e.what());
+         }
+       }},
+      {"node_budget",
+       [](py::handle v, P& p) { set_int64(v, "node_budget", p.o.walk.tree.node_budget); }},
+      {"max_proposals",
+       [](py::handle v, P& p) { set_int64(v, "max_proposals", p.o.max_proposals); }},
       {"projection",
-       [](py::handle v, O& o) {
+       [](py::handle v, P& p) {
          std::string name;
          set_string(v, "projection", name);
-         if (!v.is_none()) o.projection = projection_method_from_string(name, "projection");
+         if (!v.is_none()) p.o.projection = projection_method_from_string(name, "projection");
        }},
       {"auto_rejection_draws",
-       [](py::handle v, O& o) { set_int64(v, "auto_rejection_draws", o.auto_rejection_draws); }}};
+       [](py::handle v, P& p) { set_int64(v, "auto_rejection_draws", p.o.auto_rejection_draws); }}};
   return k;
 }
 
+// An options message ("walk.tree.split: ...") with the field named as its keyword ("split: ...").
+std::string keyword_message(std::string why) {
+  const auto colon = why.find(':');
+  if (colon == std::string::npos) return why;
+  if (const auto dot = why.rfind('.', colon); dot != std::string::npos) why.erase(0, dot + 1);
+  return why;
+}
+
 CensoredSamplerOptions sampler_options(const py::kwargs& kw) {
-  CensoredSamplerOptions o = censor_defaults();  // the batch API's defaults; None leaves them
+  ParsedOptions p;
   const std::vector<Keyword>& known = keywords();
   for (const auto& [key, value] : kw) {
     Py_ssize_t size = 0;
@@ -178,10 +204,13 @@ CensoredSamplerOptions sampler_options(const py::kwargs& kw) {
                       "upper, linear_network, {})",
                       k, fmt::join(names, ", ")));
     }
-    it->set(value, o);
+    it->set(value, p);
   }
-  if (const std::string why = o.validate(); !why.empty()) throw py::value_error("censor: " + why);
-  return o;
+  if (const std::string why = set_opportunistic_draws(p.o.walk, p.opportunistic); !why.empty())
+    throw py::value_error("censor: " + why);
+  if (const std::string why = p.o.validate(); !why.empty())
+    throw py::value_error("censor: " + keyword_message(why));
+  return p.o;
 }
 
 using Shape = std::vector<py::ssize_t>;
@@ -354,7 +383,8 @@ Arguments:
   count                actions per state; None = 1 and per-action arrays lose the count axis.
   split, estimator, bounder, sampler, opportunistic, law, node_budget, max_proposals,
   projection, auto_rejection_draws
-                       the CensoredSamplerOptions fields of the same names (None = default);
+                       the C++ options of the same names (CensoredSamplerOptions, its
+                       walk and walk.tree; None = default);
                        `constellation sample --list` prints the accepted names.
 
 Returns a dict of NumPy arrays (K = count; without count the K axis is dropped):

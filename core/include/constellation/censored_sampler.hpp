@@ -10,7 +10,7 @@
 //              the baseline. A proposal budget gives outcome kBudget.
 //   auto       docs/design.md §3.6, the front end a training loop should call: k rejection draws
 //              from N on I (from their own stream), and if none is safe the walk with an exact
-//              law (bound-trials, or exact-trials when `law` says so) on the query's tree.
+//              law (bound-trials, or exact-trials when `walk.law` says so) on the query's tree.
 //              Both stages are exact and independent, so the action's law is exactly π.
 //              k (auto_rejection_draws): by default (kAutoByDimension) a rule of the action
 //              dimension alone, so that a seed fixes every action whatever the timing and the
@@ -72,10 +72,9 @@
 #include "constellation/json_util.hpp"
 #include "constellation/linear_safety_layer.hpp"
 #include "constellation/query.hpp"
+#include "constellation/walk_sampler.hpp"
 
 namespace constellation {
-
-class WalkSampler;
 
 enum class SamplingMode { kWalk, kExact, kRejection, kLinear, kAuto };
 std::string_view to_string(SamplingMode m);  // "walk", "exact", "rejection", "linear", "auto"
@@ -92,36 +91,30 @@ struct CensoredSamplerOptions {
   int count = 1;               // actions per query
   std::uint64_t seed = 0;      // keys every random stream
   double time_limit_ms = 0.0;  // per action; 0: none (Las Vegas). walk, exact, rejection
-  // Constellation (walk, exact): splitting strategy, mass estimator (empty: "exact-1d"/
-  // "exact-2d"/"tilting" by dimension), bounder, node budget.
-  std::string split = "widest-bound";
-  std::string estimator;
-  std::string bounder = "deeppoly";
-  // Truncated-Gaussian sampler of the walk's terminal nodes (truncated_sampler.hpp); empty:
-  // WalkOptions' default ("exact-2d" for d ≤ 2, "tilting" otherwise).
-  std::string sampler;
-  // Opportunistic draws per visited node (the seed paper's early exit). −1: WalkOptions'
-  // defaults (8 at the root per descent, 1 at an unexpanded node, 0 at an expanded one);
-  // k ≥ 0: k at each of the three.
-  int opportunistic = -1;
-  // walk: the walk's law at unexpanded nodes (walk_sampler.hpp, WalkLaw): "algorithm1" (the
-  // paper's, the default), "exact-trials" or "bound-trials" (exact censoring at every tree
-  // state; docs/design.md §3.5). Under the trial laws an explicit `opportunistic` applies to
-  // the root only. auto: its tree stage uses bound-trials unless this is "exact-trials".
-  std::string law = "algorithm1";
+  // The walk sampler's options (walk_sampler.hpp) for walk, exact and auto's tree stage: the one
+  // home of the walk's law (WalkLaw, docs/design.md §3.5; default kAlgorithm1, the paper's), its
+  // terminal-node sampler (empty: default_walk_sampler()), its opportunistic draws
+  // (set_opportunistic_draws: one count for all three) and, in walk.tree, the tree's splitting
+  // strategy, mass estimator (empty: default_tree_estimator(d); also N(I) for the box draws of
+  // rejection, linear and auto), bounder and node budget. The front end sets walk.mode (from
+  // `mode`), walk.tree.seed (`seed`), walk.tree.query_id (the query index) and
+  // walk.time_limit_ms (`time_limit_ms`): validate() rejects them set here. auto: the tree stage
+  // uses bound-trials unless walk.law is kExactTrials, and no opportunistic draws (the rejection
+  // stage made them).
+  WalkOptions walk;
   // auto: rejection draws before the tree (see the top): k ≥ 0 fixed, kAutoByDimension (the
   // default, reproducible from the seed) or kAutoOnline (from measured time, not reproducible).
   static constexpr std::int64_t kAutoOnline = -1;
   static constexpr std::int64_t kAutoByDimension = -2;
   std::int64_t auto_rejection_draws = kAutoByDimension;
-  std::int64_t node_budget = 2'000'000;
   // OpenMP threads for sample_batch; 0: the OpenMP default (omp_get_max_threads()).
   int threads = 0;
   // rejection: proposals (draws from N on I evaluated on f) per action before kBudget.
   std::int64_t max_proposals = 10'000'000;
   // linear: projection rule.
   ProjectionMethod projection = ProjectionMethod::kLargestMultiplier;
-  // Names the invalid field and why; empty when valid.
+  // Names the invalid field and why ("walk.tree.split: ..." for the walk's, from
+  // WalkOptions::validate()); empty when valid.
   std::string validate() const;
 };
 

@@ -110,8 +110,9 @@ enum class WalkLaw {
   kBoundTrials,
 };
 std::string_view to_string(WalkLaw l);
-// "algorithm1", "exact-trials" or "bound-trials"; throws InvalidInput otherwise.
-WalkLaw walk_law_from_string(std::string_view name);
+// "algorithm1", "exact-trials" or "bound-trials"; throws InvalidInput otherwise (its message
+// prefixed by "OPTION: " when `option` is given, e.g. the command-line flag).
+WalkLaw walk_law_from_string(std::string_view name, std::string_view option = {});
 std::vector<std::string> walk_law_names();
 
 struct WalkOptions {
@@ -153,6 +154,13 @@ struct WalkOptions {
   // Names the invalid field; empty when valid.
   std::string validate() const;
 };
+
+// The seed paper's one count of opportunistic draws (`constellation sample --opportunistic`,
+// Python's censor(opportunistic=)): k ≥ 0 sets root_draws and frontier_draws to k, and
+// interior_draws to k under kAlgorithm1 (the trial laws make none at interior nodes); −1 keeps
+// the defaults. Reads o.law, so set the law first. Names the invalid count (k < −1, nothing
+// set); empty when applied.
+std::string set_opportunistic_draws(WalkOptions& o, int k);
 
 // The truncated sampler used when WalkOptions::sampler is empty: for d ≤ 2 "envelope-2d" in
 // walk mode (a region serves few draws: small set-up) and "exact-2d" in exact mode (the
