@@ -126,6 +126,9 @@ TEST_CASE("mode dispatch: each mode reports its own sources and statistics", "[c
         case SamplingMode::kLinear:
           CHECK(a.source == ActionSource::kLinear);
           break;
+        case SamplingMode::kAuto:  // not in this loop: its sources depend on k (tested below)
+          FAIL_CHECK("auto is not dispatched here");
+          break;
       }
     }
     const bool tree_mode = mode == SamplingMode::kWalk || mode == SamplingMode::kExact;

@@ -429,11 +429,6 @@ WalkOptions bound_trials(int d, bool mutated = false) {
   return o;
 }
 
-// The chi-square p-value of the draws' terminal counts against π's terminal probabilities.
-double terminal_p(const Constellation& ref, const Eigen::MatrixXd& X) {
-  return chi2_test(terminal_law(ref), terminal_counts(ref, X), static_cast<int>(X.cols()));
-}
-
 }  // namespace
 
 TEST_CASE("bound trials draw from π in d = 2, 3, 5 on growing and frozen trees",

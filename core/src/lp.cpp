@@ -471,7 +471,7 @@ struct LpStack::Impl {
   glp_prob* lp = nullptr;
 };
 
-LpStack::LpStack(const Box& box) : impl_(new Impl), d_(box.dim()), box_(box) {
+LpStack::LpStack(const Box& box) : impl_(new Impl), box_(box), d_(box.dim()) {
   GlpkSession session;
   impl_->lp = glp_create_prob();
   glp_set_obj_dir(impl_->lp, GLP_MIN);

@@ -15,7 +15,6 @@
 namespace constellation {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Plain rejection from N gives up after this many proposals per wanted draw (expected
