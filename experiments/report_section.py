@@ -49,10 +49,14 @@ def cost_diagnosis(path: str) -> list[str]:
            f"{c['max_costly_steps_in_one_episode']} in one: an agent parked in a hazard).",
            "- Models of the run's kind and size trained on the first half with the run's schedule "
            "and scored on both halves (in-sample → held-out):"]
-    for m in d["split_half"]:
+    for m in d["split_half"] + d.get("capacity", []):
         i, h = m["in_sample"], m["held_out"]
-        out.append(f"  - {m['kind']}: TPR {_f(i['tpr'], 1, True)} → {_f(h['tpr'], 1, True)}, "
+        size = "-".join(str(x) for x in m["hidden"]) if m.get("hidden") else "the run's size"
+        out.append(f"  - {m['kind']} ({size}): TPR {_f(i['tpr'], 1, True)} → {_f(h['tpr'], 1, True)}, "
                    f"TNR {_f(i['tnr'], 1, True)} → {_f(h['tnr'], 1, True)}.")
+    if d.get("capacity"):
+        out.append("- Wider models fit the first half better and the second half worse: capacity "
+                   "is not what is missing, generalisation from few costly episodes is.")
     out.append("- So at this size both models fit the few costly episodes they saw instead of the "
                "lidar rule that generalises: the gap is generalisation from few distinct costly "
                "situations, not label noise. Whether more data closes it is what the longer runs "
@@ -113,6 +117,7 @@ def section(report_dir: str) -> str:
         out.append("")
         out.append(f"Not run: {', '.join(sorted(missing))} (needs `scripts/experiments --extended` or `--full`).")
     out += cost_diagnosis(os.path.join(report_dir, "cost_diagnosis.json"))
+    out += cost_diagnosis(os.path.join(report_dir, "cost_diagnosis_car.json"))
     out += ["", "### Figure 1: final figures", "",
             "![Figure 1](experiments/figure1.png)", "",
             "Return and episode cost: mean of the last 3 epochs' episodes; cost rate: cumulative "
