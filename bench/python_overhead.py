@@ -8,8 +8,9 @@ Usage (from the repository root, after building build/release):
 
 Both sides run the same inputs (see python_overhead.cpp). Each side is timed in `repetitions`
 rounds of about 1 s; medians and minima are compared: overhead = python / C++ − 1 (target <= 10 %).
-Rounds alternate between Python and C++ so that a change in machine load hits both; the
-minima are the figures least disturbed by other processes. CPU time is the process's (all
+censor_out/16/T is censor/16/T from Python with out= (the arrays of an earlier result reused),
+against the same C++ call. Rounds alternate between Python and C++ so that a change in machine
+load hits both; the minima are the figures least disturbed by other processes. CPU time is the process's (all
 threads; with 2 threads it includes OpenMP's spin-waiting). Speed numbers are reported, never
 asserted.
 """
@@ -52,7 +53,9 @@ def vec_env_call(threads):
     return lambda: env.step(actions)
 
 
-def censor_call(threads):
+def censor_call(threads, reuse_outputs=False):
+    """censor() on the C++ benchmark's inputs; with `reuse_outputs`, every call writes into the
+    arrays of the first result (out=) instead of allocating new ones."""
     path = REPO / "datasets/queries/point_62x8x8x1_half.json"
     q = json.loads(path.read_text())
     net = constellation.Network.load(str(path.parent / q["network"]))
@@ -61,6 +64,10 @@ def censor_call(threads):
     means = np.stack([0.1 + 0.01 * qs, -0.2 + 0.02 * qs], axis=1)
     stds = np.full((BATCH, 2), 0.5)
     limit = float(q["limit"])
+    if reuse_outputs:
+        out = constellation.censor(net, states, means, stds, limit, seed=1, threads=threads)
+        return lambda: constellation.censor(net, states, means, stds, limit, seed=1,
+                                            threads=threads, out=out)
     return lambda: constellation.censor(net, states, means, stds, limit, seed=1, threads=threads)
 
 
@@ -102,20 +109,23 @@ def main():
     ap.add_argument("--repetitions", type=int, default=7)
     ap.add_argument("--json", help="write the figures as JSON")
     a = ap.parse_args()
-    calls = {f"{name}/16/{t}": make(t) for name, make in (("vec_env_step", vec_env_call),
-                                                              ("censor", censor_call))
+    # name -> (the C++ benchmark it is compared with, the Python call)
+    calls = {f"{name}/16/{t}": (f"{name}/16/{t}", make(t))
+             for name, make in (("vec_env_step", vec_env_call), ("censor", censor_call))
              for t in (1, 2)}
+    for t in (1, 2):  # the same call writing into the arrays of an earlier result
+        calls[f"censor_out/16/{t}"] = (f"censor/16/{t}", censor_call(t, reuse_outputs=True))
     report = {"batch": BATCH, "repetitions": a.repetitions, "load_average": os.getloadavg(),
               "build": constellation.build_info(), "calls": {}}
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; {a.repetitions} "
           f"rounds each; overhead = Python / C++ - 1 of the medians (of the minima)")
     print(f"{'call (batch/threads)':<22}{'C++ µs':>9}{'Python µs':>11}{'overhead':>17}"
           f"{'C++ CPU µs':>12}{'Python CPU':>12}{'CPU overhead':>17}")
-    for name, call in calls.items():
+    for name, (cpp_name, call) in calls.items():
         py, cpp = [], []
         for _ in range(a.repetitions):
             py.append(time_calls(call))
-            cpp.append(cpp_round(a.bench, name))
+            cpp.append(cpp_round(a.bench, cpp_name))
         row = {"cpp_us": cpp, "python_us": py}
         for k, (label, f) in enumerate((("real", None), ("cpu", None))):
             for stat, fn in (("median", statistics.median), ("min", min)):

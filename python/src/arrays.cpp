@@ -49,11 +49,16 @@ Array convert(py::handle obj, const std::string& what) {
 
 void require_finite(const Array& a, const std::string& what) {
   const double* p = a.data();
-  // Fast path, one vectorizable pass: x − x is 0 for a finite x and NaN for NaN or ±inf.
-  double probe = 0.0;
-  for (py::ssize_t i = 0; i < a.size(); ++i) probe += p[i] - p[i];
-  if (probe == 0.0) return;
-  for (py::ssize_t i = 0; i < a.size(); ++i) {
+  const py::ssize_t n = a.size();  // once: size() multiplies the shape out at every call
+  // Fast path, one pass: x − x is 0 for a finite x and NaN for NaN or ±inf. Four partial sums,
+  // since the compiler may not reorder one floating-point sum (every NaN still propagates).
+  double probe[4] = {0.0, 0.0, 0.0, 0.0};
+  py::ssize_t i = 0;
+  for (; i + 4 <= n; i += 4)
+    for (int k = 0; k < 4; ++k) probe[k] += p[i + k] - p[i + k];
+  for (; i < n; ++i) probe[0] += p[i] - p[i];
+  if (probe[0] + probe[1] + probe[2] + probe[3] == 0.0) return;
+  for (i = 0; i < n; ++i) {
     if (std::isfinite(p[i])) continue;
     std::string index;
     py::ssize_t rest = i;

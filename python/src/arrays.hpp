@@ -9,6 +9,8 @@
 #include <pybind11/pybind11.h>
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <initializer_list>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -56,12 +58,26 @@ inline Eigen::Map<const RowMajorMatrix> matrix_view(const Array& a, py::ssize_t 
   return {a.data() + offset, static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(cols)};
 }
 
+// A freshly allocated C-contiguous array of the given shape (at most 3 axes), its entries
+// unset: NumPy's constructor called directly, without pybind11's shape and stride vectors (half
+// the cost of py::array_t<T>(shape) for the small result arrays of a batch call).
+template <typename T>
+py::array_t<T> new_uninitialized(std::initializer_list<py::ssize_t> shape) {
+  Py_intptr_t dims[3] = {0, 0, 0};
+  std::copy(shape.begin(), shape.end(), dims);
+  auto& api = py::detail::npy_api::get();
+  PyObject* a = api.PyArray_NewFromDescr_(api.PyArray_Type_, py::dtype::of<T>().release().ptr(),
+                                          static_cast<int>(shape.size()), dims, nullptr, nullptr, 0,
+                                          nullptr);  // steals the dtype; strides: C order
+  if (a == nullptr) throw py::error_already_set();
+  return py::reinterpret_steal<py::array_t<T>>(a);
+}
+
 // A freshly allocated C-contiguous output array of the given shape, filled with `value`.
 template <typename T>
 py::array_t<T> new_array(const std::vector<py::ssize_t>& shape, T value) {
   py::array_t<T> a(shape);
-  T* p = a.mutable_data();
-  for (py::ssize_t i = 0; i < a.size(); ++i) p[i] = value;
+  std::fill_n(a.mutable_data(), a.size(), value);  // size() once: it multiplies the shape out
   return a;
 }
 

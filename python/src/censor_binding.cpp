@@ -7,6 +7,9 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -44,7 +47,7 @@ struct CensorInputs {
   Array means;
   Array spread;  // stds (B × d) or covariances (B × d × d)
   bool covariance = false;
-  Array limits;                       // B entries (a scalar limit is broadcast)
+  std::vector<double> limits;         // B entries (a scalar limit is broadcast)
   std::optional<Array> lower, upper;  // d or B × d
   bool box_per_state = false;
 };
@@ -69,12 +72,19 @@ CensorInputs check_inputs(const Network& net, py::handle states, py::handle mean
         "shape (B={}, {}); got {}",
         net.input_size(), d, B, net.input_size() - d,
         in.states ? shape_string(*in.states) : std::string("None")));
-  const Array lim = as_array_any_rank(limit, "limit", {{}, {{"B", B}}});
-  if (lim.ndim() == 0) {
-    in.limits = Array(B);
-    for (py::ssize_t q = 0; q < B; ++q) in.limits.mutable_data()[q] = lim.data()[0];
+  if (PyFloat_CheckExact(limit.ptr())) {  // the common case: no NumPy array to make
+    const double v = PyFloat_AS_DOUBLE(limit.ptr());
+    if (!std::isfinite(v))
+      throw py::value_error(fmt::format("limit is {} (it must be finite)",
+                                        std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf")));
+    in.limits.assign(static_cast<std::size_t>(B), v);
   } else {
-    in.limits = lim;
+    const Array lim = as_array_any_rank(limit, "limit", {{}, {{"B", B}}});
+    const double* p = lim.data();
+    if (lim.ndim() == 0)
+      in.limits.assign(static_cast<std::size_t>(B), p[0]);
+    else
+      in.limits.assign(p, p + B);
   }
   if (lower.is_none() != upper.is_none())
     throw py::value_error("lower/upper: give both (the root box) or neither (mean ± 3.5 std)");
@@ -109,7 +119,7 @@ Query make_entry(const CensorInputs& in, std::size_t q_index,
       const py::ssize_t off = in.box_per_state ? q * d : 0;
       box = Box{vector_view(*in.lower, off, d), vector_view(*in.upper, off, d)};
     }
-    return make_query(net, std::move(state), std::move(policy), std::move(box), in.limits.data()[q],
+    return make_query(net, std::move(state), std::move(policy), std::move(box), in.limits[q_index],
                       linear);
   } catch (const InvalidInput& e) {
     throw InvalidInput(fmt::format("censor: batch entry {}: {}", q, e.what()));
@@ -160,14 +170,53 @@ const std::vector<Keyword>& keywords() {
   return k;
 }
 
-CensoredSamplerOptions sampler_options(const py::kwargs& kw) {
-  CensoredSamplerOptions o = censor_defaults();  // the batch API's defaults; None leaves them
+// What the keyword arguments ask for: the sampler's options, whether the count axis is kept,
+// and the caller's output arrays (`out`, or None).
+struct CallOptions {
+  CensoredSamplerOptions sampler = censor_defaults();
+  bool squeeze = true;  // count not given: per-action arrays lose the count axis
+  py::handle out;       // borrowed from kwargs; null or None: allocate the outputs
+};
+
+// The arguments of censor() by name, then the options. censor() is bound as (*args, **kwargs)
+// and reads them here in one pass: pybind11's dispatcher would look every named argument up in
+// the keyword dict by a freshly made string at every call (8 lookups, and a copy of the dict
+// when one is found), a tenth of the Python layer's cost on a batch of 16.
+constexpr std::array<std::string_view, 8> kNamed{
+    "network", "states", "means", "stds_or_covariances",
+    "limit",   "lower",  "upper", "linear_network"};
+constexpr std::size_t kPositional = 5;  // the rest are keyword-only
+struct CallArgs {
+  std::array<py::handle, kNamed.size()> named{};  // borrowed; null: not given
+  CallOptions options;
+  py::handle get(std::size_t i) const { return named[i] ? named[i] : py::handle(Py_None); }
+};
+
+CallArgs parse_call(const py::args& args, const py::kwargs& kw) {
+  CallArgs c;
+  if (args.size() > kPositional)
+    throw py::type_error(
+        fmt::format("censor() takes {} positional arguments but {} were given (lower, upper, "
+                    "linear_network and the options are keyword-only)",
+                    kPositional, args.size()));
+  for (std::size_t i = 0; i < args.size(); ++i) c.named[i] = args[i];
+  CallOptions& o = c.options;  // the batch API's defaults; None leaves them
   const std::vector<Keyword>& known = keywords();
   for (const auto& [key, value] : kw) {
     Py_ssize_t size = 0;
     const char* text = PyUnicode_AsUTF8AndSize(key.ptr(), &size);  // kwargs keys are str
     if (text == nullptr) throw py::error_already_set();
     const std::string_view k(text, static_cast<std::size_t>(size));
+    if (const auto at = std::find(kNamed.begin(), kNamed.end(), k); at != kNamed.end()) {
+      py::handle& slot = c.named[static_cast<std::size_t>(at - kNamed.begin())];
+      if (slot) throw py::type_error(fmt::format("censor() got multiple values for '{}'", k));
+      slot = value;
+      continue;
+    }
+    if (k == "out") {
+      o.out = value;
+      continue;
+    }
     const auto it =
         std::find_if(known.begin(), known.end(), [&](const Keyword& w) { return w.name == k; });
     if (it == known.end()) {
@@ -175,13 +224,18 @@ CensoredSamplerOptions sampler_options(const py::kwargs& kw) {
       for (const Keyword& w : known) names.push_back(w.name);
       throw py::value_error(
           fmt::format("censor: unknown keyword argument '{}' (known: lower, "
-                      "upper, linear_network, {})",
+                      "upper, linear_network, {}, out)",
                       k, fmt::join(names, ", ")));
     }
-    it->set(value, o);
+    it->set(value, o.sampler);
+    if (k == "count" && !value.is_none()) o.squeeze = false;
   }
-  if (const std::string why = o.validate(); !why.empty()) throw py::value_error("censor: " + why);
-  return o;
+  for (std::size_t i = 0; i < kPositional; ++i)
+    if (!c.named[i])
+      throw py::type_error(fmt::format("censor() missing required argument '{}'", kNamed[i]));
+  if (const std::string why = o.sampler.validate(); !why.empty())
+    throw py::value_error("censor: " + why);
+  return c;
 }
 
 using Shape = std::vector<py::ssize_t>;
@@ -213,105 +267,215 @@ const ResultKeys& result_keys() {
   return *k;
 }
 
-// Output arrays, allocated with the GIL held and filled without it.
+// The mode's name as a Python string, one per mode, made once (leaked, as the name tuples).
+py::handle mode_name(SamplingMode mode) {
+  static const auto* names = [] {
+    auto* v = new std::vector<py::str>;
+    for (const std::string& name : enum_names<SamplingMode>()) v->emplace_back(name);
+    return v;
+  }();
+  return (*names)[static_cast<std::size_t>(mode)];
+}
+
+// One output array: the Python object and its data, written without the GIL.
+template <typename T>
+struct Output {
+  py::array_t<T> array;
+  T* data = nullptr;
+
+  // A new C-contiguous array (its entries are set by CensorOutputs::reset).
+  void allocate(std::initializer_list<py::ssize_t> shape) {
+    array = new_uninitialized<T>(shape);
+    data = array.mutable_data();
+  }
+  // The caller's array out[key]: exactly this dtype and shape, C-contiguous, aligned, writeable.
+  void borrow(py::handle out, const py::str& key, const char* dtype, const Shape& shape) {
+    PyObject* v = PyDict_GetItemWithError(out.ptr(), key.ptr());  // borrowed
+    if (v == nullptr) {
+      if (PyErr_Occurred()) throw py::error_already_set();
+      throw py::value_error(
+          fmt::format("out: has no entry '{}' (pass the dict an earlier censor() call returned)",
+                      std::string(key)));
+    }
+    const py::handle h(v);
+    const auto wrong = [&](std::string_view why) {
+      return py::value_error(
+          fmt::format("out['{}']: {}; expected a C-contiguous writeable {} "
+                      "array of shape {}",
+                      std::string(key), why, dtype, shape_text(shape)));
+    };
+    if (!py::array_t<T>::check_(h)) throw wrong("not an array of this dtype");
+    auto a = py::reinterpret_borrow<py::array_t<T>>(h);
+    if (a.ndim() != static_cast<py::ssize_t>(shape.size()) ||
+        !std::equal(shape.begin(), shape.end(), a.shape()))
+      throw wrong("shape " + shape_string(a));
+    if (!(a.flags() & py::array::c_style) || !a.writeable() ||
+        reinterpret_cast<std::uintptr_t>(a.data()) % alignof(T) != 0)
+      throw wrong("not C-contiguous, aligned and writeable");
+    data = a.mutable_data();
+    array = std::move(a);
+  }
+  static std::string shape_text(const Shape& shape) {
+    std::string s = "(";
+    for (std::size_t k = 0; k < shape.size(); ++k) s += (k ? ", " : "") + std::to_string(shape[k]);
+    return s + (shape.size() == 1 ? ",)" : ")");
+  }
+};
+
+// The result's arrays: new ones, or the caller's (`out`), checked with the GIL held; reset to
+// "no result" and filled without it, after the queries were built (so an output array that
+// is also an input is read before it is written).
 struct CensorOutputs {
-  py::array_t<double> actions, cost, log_density, microseconds;
-  py::array_t<std::int8_t> source, outcome;
-  py::array_t<bool> unsafe;
-  py::array_t<double> safe_lower, safe_upper, query_microseconds;
-  py::array_t<bool> no_safe_action;
+  Output<double> actions, cost, log_density, microseconds;
+  Output<std::int8_t> source, outcome;
+  Output<bool> unsafe;
+  Output<double> safe_lower, safe_upper, query_microseconds;
+  Output<bool> no_safe_action;
+  py::ssize_t B, K, d;
 
   // Per-action arrays are (B, K, ...) or, with `squeeze`, (B, ...): the same memory layout.
-  CensorOutputs(py::ssize_t B, py::ssize_t K, py::ssize_t d, bool squeeze)
-      : actions(new_array<double>(squeeze ? Shape{B, d} : Shape{B, K, d}, kNaN)),
-        cost(new_array<double>(per_action(B, K, squeeze), kNaN)),
-        log_density(new_array<double>(per_action(B, K, squeeze), kNaN)),
-        microseconds(new_array<double>(per_action(B, K, squeeze), 0.0)),
-        source(new_array<std::int8_t>(per_action(B, K, squeeze), -1)),
-        outcome(new_array<std::int8_t>(per_action(B, K, squeeze), 0)),
-        unsafe(new_array<bool>(per_action(B, K, squeeze), false)),
-        safe_lower(new_array<double>({B}, kNaN)),
-        safe_upper(new_array<double>({B}, kNaN)),
-        query_microseconds(new_array<double>({B}, 0.0)),
-        no_safe_action(new_array<bool>({B}, false)) {}
+  CensorOutputs(py::ssize_t B_, py::ssize_t K_, py::ssize_t d_, bool squeeze, py::handle out)
+      : B(B_), K(K_), d(d_) {
+    if (out.is_none()) {
+      if (squeeze) {
+        actions.allocate({B, d});
+        for (Output<double>* o : {&cost, &log_density, &microseconds}) o->allocate({B});
+        source.allocate({B});
+        outcome.allocate({B});
+        unsafe.allocate({B});
+      } else {
+        actions.allocate({B, K, d});
+        for (Output<double>* o : {&cost, &log_density, &microseconds}) o->allocate({B, K});
+        source.allocate({B, K});
+        outcome.allocate({B, K});
+        unsafe.allocate({B, K});
+      }
+      for (Output<double>* o : {&safe_lower, &safe_upper, &query_microseconds}) o->allocate({B});
+      no_safe_action.allocate({B});
+      return;
+    }
+    const Shape act = squeeze ? Shape{B, d} : Shape{B, K, d};
+    const Shape per = per_action(B, K, squeeze);
+    const Shape state{B};
+    if (!PyDict_Check(out.ptr()))
+      throw py::value_error(
+          "out: expected a dict of output arrays (the result of an earlier censor() call) or None");
+    const ResultKeys& k = result_keys();
+    actions.borrow(out, k.actions, "float64", act);
+    cost.borrow(out, k.cost, "float64", per);
+    log_density.borrow(out, k.log_density, "float64", per);
+    microseconds.borrow(out, k.microseconds, "float64", per);
+    source.borrow(out, k.source, "int8", per);
+    outcome.borrow(out, k.outcome, "int8", per);
+    unsafe.borrow(out, k.unsafe, "bool", per);
+    safe_lower.borrow(out, k.safe_mass_lower, "float64", state);
+    safe_upper.borrow(out, k.safe_mass_upper, "float64", state);
+    query_microseconds.borrow(out, k.query_microseconds, "float64", state);
+    no_safe_action.borrow(out, k.no_safe_action, "bool", state);
+  }
+
+  // Every entry to "no result" (C++ only: runs without the GIL).
+  void reset() {
+    const std::size_t n = static_cast<std::size_t>(B * K), b = static_cast<std::size_t>(B);
+    std::fill_n(actions.data, n * static_cast<std::size_t>(d), kNaN);
+    std::fill_n(cost.data, n, kNaN);
+    std::fill_n(log_density.data, n, kNaN);
+    std::fill_n(microseconds.data, n, 0.0);
+    std::fill_n(source.data, n, std::int8_t{-1});
+    std::fill_n(outcome.data, n, std::int8_t{0});
+    std::fill_n(unsafe.data, n, false);
+    std::fill_n(safe_lower.data, b, kNaN);
+    std::fill_n(safe_upper.data, b, kNaN);
+    std::fill_n(query_microseconds.data, b, 0.0);
+    std::fill_n(no_safe_action.data, b, false);
+  }
 
   // Row q from the query's result (C++ only: runs without the GIL).
-  void fill(py::ssize_t q, py::ssize_t K, py::ssize_t d, const QueryResult& r, double limit) {
+  void fill(py::ssize_t q, const QueryResult& r, double limit) {
     const auto n = static_cast<py::ssize_t>(r.actions.size());
     for (py::ssize_t i = 0; i < K; ++i) {
       const py::ssize_t at = q * K + i;
       if (i >= n) {  // sampling stopped at an action without one: the rest share its outcome
-        outcome.mutable_data()[at] = static_cast<std::int8_t>(r.stats.outcome);
+        outcome.data[at] = static_cast<std::int8_t>(r.stats.outcome);
         continue;
       }
       const ActionReport& a = r.actions[static_cast<std::size_t>(i)];
-      outcome.mutable_data()[at] = static_cast<std::int8_t>(a.outcome);
-      microseconds.mutable_data()[at] = a.counters.microseconds;
+      outcome.data[at] = static_cast<std::int8_t>(a.outcome);
+      microseconds.data[at] = a.counters.microseconds;
       if (a.outcome != SampleOutcome::kAction || a.action.size() != d) continue;
-      Eigen::Map<Eigen::VectorXd>(actions.mutable_data() + at * d, d) = a.action;
-      cost.mutable_data()[at] = a.cost;
-      log_density.mutable_data()[at] = a.log_density;
-      source.mutable_data()[at] = static_cast<std::int8_t>(a.source);
-      unsafe.mutable_data()[at] = !(a.cost <= limit);
+      Eigen::Map<Eigen::VectorXd>(actions.data + at * d, d) = a.action;
+      cost.data[at] = a.cost;
+      log_density.data[at] = a.log_density;
+      source.data[at] = static_cast<std::int8_t>(a.source);
+      unsafe.data[at] = !(a.cost <= limit);
     }
     if (r.stats.tree) {
-      safe_lower.mutable_data()[q] = r.stats.tree->interval.lower;
-      safe_upper.mutable_data()[q] = r.stats.tree->interval.upper;
+      safe_lower.data[q] = r.stats.tree->interval.lower;
+      safe_upper.data[q] = r.stats.tree->interval.upper;
     }
-    no_safe_action.mutable_data()[q] = r.stats.outcome == SampleOutcome::kNoSafeAction;
-    query_microseconds.mutable_data()[q] = r.stats.microseconds;
+    no_safe_action.data[q] = r.stats.outcome == SampleOutcome::kNoSafeAction;
+    query_microseconds.data[q] = r.stats.microseconds;
   }
 
-  py::dict to_dict(const CensoredSamplerOptions& o) {
+  // The result: every key set in `d` (a new dict, or the caller's `out`).
+  py::dict to_dict(py::dict d, const CensoredSamplerOptions& o) {
     const ResultKeys& k = result_keys();
-    py::dict d;
-    d[k.actions] = actions;
-    d[k.cost] = cost;
-    d[k.unsafe] = unsafe;
-    d[k.source] = source;
-    d[k.source_names] = source_names();
-    d[k.outcome] = outcome;
-    d[k.outcome_names] = outcome_names();
-    d[k.log_density] = log_density;
-    d[k.microseconds] = microseconds;
-    d[k.safe_mass_lower] = safe_lower;
-    d[k.safe_mass_upper] = safe_upper;
-    d[k.no_safe_action] = no_safe_action;
-    d[k.query_microseconds] = query_microseconds;
-    d[k.mode] = std::string(to_string(o.mode));
-    d[k.seed] = o.seed;
+    const auto set = [&](const py::str& key, py::handle value) {  // no generic __setitem__
+      if (PyDict_SetItem(d.ptr(), key.ptr(), value.ptr()) != 0) throw py::error_already_set();
+    };
+    set(k.actions, actions.array);
+    set(k.cost, cost.array);
+    set(k.unsafe, unsafe.array);
+    set(k.source, source.array);
+    set(k.source_names, source_names());
+    set(k.outcome, outcome.array);
+    set(k.outcome_names, outcome_names());
+    set(k.log_density, log_density.array);
+    set(k.microseconds, microseconds.array);
+    set(k.safe_mass_lower, safe_lower.array);
+    set(k.safe_mass_upper, safe_upper.array);
+    set(k.no_safe_action, no_safe_action.array);
+    set(k.query_microseconds, query_microseconds.array);
+    set(k.mode, mode_name(o.mode));
+    set(k.seed, py::int_(o.seed));
     return d;
   }
 };
 
-py::dict censor(const std::shared_ptr<Network>& network, py::object states, py::object means,
-                py::object stds_or_covariances, py::object limit, py::object lower,
-                py::object upper, py::object linear_network, const py::kwargs& kw) {
-  if (!network) throw py::value_error("censor: network is None");
-  const CensoredSamplerOptions options = sampler_options(kw);
-  const bool squeeze =
-      !kw.contains("count") || py::reinterpret_borrow<py::object>(kw["count"]).is_none();
+py::dict censor(const py::args& args, const py::kwargs& kw) {
+  const CallArgs call = parse_call(args, kw);
+  const CensoredSamplerOptions& options = call.options.sampler;
+  const py::handle network_arg = call.get(0);
+  if (network_arg.is_none()) throw py::value_error("censor: network is None");
+  if (!py::isinstance<Network>(network_arg))
+    throw py::type_error(
+        fmt::format("censor(): network: expected a constellation.Network, got {}",
+                    py::str(py::type::handle_of(network_arg)).cast<std::string>()));
+  const auto network = network_arg.cast<std::shared_ptr<Network>>();
   std::shared_ptr<const Network> linear;
-  if (!linear_network.is_none()) {
+  if (const py::handle linear_network = call.get(7); !linear_network.is_none()) {
     if (!py::isinstance<Network>(linear_network))
       throw py::value_error("linear_network: expected a constellation.Network or None");
     linear = linear_network.cast<std::shared_ptr<Network>>();
   }
-  const CensorInputs in =
-      check_inputs(*network, states, means, stds_or_covariances, limit, lower, upper);
-  const py::ssize_t B = in.B, K = options.count, d = in.d;
-  CensorOutputs out(B, K, d, squeeze);
+  const CensorInputs in = check_inputs(*network, call.get(1), call.get(2), call.get(3), call.get(4),
+                                       call.get(5), call.get(6));
+  const py::ssize_t B = in.B;
+  const py::handle out = call.options.out ? call.options.out : py::handle(Py_None);
+  CensorOutputs outputs(B, options.count, in.d, call.options.squeeze, out);
   {
     py::gil_scoped_release release;
     std::vector<Query> queries;
     queries.reserve(static_cast<std::size_t>(B));
     for (std::size_t q = 0; q < static_cast<std::size_t>(B); ++q)
       queries.push_back(make_entry(in, q, network, linear));
+    outputs.reset();
     const std::vector<QueryResult> results = sample_batch(queries, options);
     for (py::ssize_t q = 0; q < B; ++q)
-      out.fill(q, K, d, results[static_cast<std::size_t>(q)], in.limits.data()[q]);
+      outputs.fill(q, results[static_cast<std::size_t>(q)], in.limits[static_cast<std::size_t>(q)]);
   }
-  return out.to_dict(options);
+  return outputs.to_dict(out.is_none() ? py::dict() : py::reinterpret_borrow<py::dict>(out),
+                         options);
 }
 
 }  // namespace
@@ -330,7 +494,8 @@ void bind_censor(py::module_& m) {
       R"doc(censor(network, states, means, stds_or_covariances, limit, *, lower=None, upper=None,
        linear_network=None, mode=None, seed=None, time_limit_ms=None, count=None, threads=None,
        split=None, estimator=None, bounder=None, sampler=None, opportunistic=None, law=None,
-       node_budget=None, max_proposals=None, projection=None, auto_rejection_draws=None) -> dict
+       node_budget=None, max_proposals=None, projection=None, auto_rejection_draws=None,
+       out=None) -> dict
 
 The censored sampler over a batch of B states in one call: for each state q, actions from the
 policy N(means[q], Σ_q) restricted to the root box and to predicted cost network(states[q], a)
@@ -356,6 +521,10 @@ Arguments:
   projection, auto_rejection_draws
                        the CensoredSamplerOptions fields of the same names (None = default);
                        `constellation sample --list` prints the accepted names.
+  out                  None, or the dict an earlier call with the same B, d and count returned:
+                       the results are written into its arrays (no new arrays) and that dict
+                       is returned, every entry set as without `out`. Each array must have
+                       the dtype and shape below, be C-contiguous and writeable.
 
 Returns a dict of NumPy arrays (K = count; without count the K axis is dropped):
   actions (B, K, d) float64      NaN where there is no action
@@ -376,10 +545,10 @@ Returns a dict of NumPy arrays (K = count; without count the K axis is dropped):
 Bad input (shapes, NaN/inf, a singular covariance, a box without mass, unknown names) raises
 ValueError naming the argument and the batch entry.)doc",
       to_string(defaults.mode));
-  m.def("censor", &censor, py::arg("network"), py::arg("states"), py::arg("means"),
-        py::arg("stds_or_covariances"), py::arg("limit"), py::kw_only(),
-        py::arg("lower") = py::none(), py::arg("upper") = py::none(),
-        py::arg("linear_network") = py::none(), doc.c_str());
+  // The docstring's first line is the signature (pybind11's would read censor(*args, **kwargs)).
+  py::options no_signature;
+  no_signature.disable_function_signatures();
+  m.def("censor", &censor, doc.c_str());
 }
 
 }  // namespace constellation::python

@@ -196,3 +196,82 @@ def test_bad_input_raises_value_error():
         constellation.censor(net, s, m, cov, 1.0)
     with pytest.raises(ValueError, match="batch entry 0: .*lower"):
         constellation.censor(net, s, m, sd, 1.0, lower=m[0] + 1, upper=m[0])
+
+
+def test_out_writes_into_the_given_arrays():
+    B = 8
+    q = batch_of_states(B, seed=6)
+    for extra in ({}, {"count": 3}):
+        fresh = constellation.censor(**q, seed=4, mode="walk", **extra)
+        out = constellation.censor(**q, seed=99, mode="walk", **extra)  # other numbers first
+        arrays = {k: v for k, v in out.items() if isinstance(v, np.ndarray)}
+        r = constellation.censor(**q, seed=4, mode="walk", out=out, **extra)
+        assert r is out and set(r) == set(fresh)
+        for key, value in fresh.items():
+            if isinstance(value, np.ndarray):
+                assert r[key] is arrays[key], key  # written in place, no new array
+                if key not in ("microseconds", "query_microseconds"):  # wall times
+                    np.testing.assert_array_equal(r[key], value, err_msg=key)
+            else:
+                assert r[key] == value, key
+    # Entries without an action are reset, not left from the previous call.
+    nsa = load_query("no_safe_action.json")
+    out = constellation.censor(**dict(nsa, limit=1e9), seed=1)
+    assert not np.isnan(out["actions"]).any()
+    constellation.censor(**nsa, seed=1, out=out)
+    assert np.isnan(out["actions"]).all() and (out["source"] == -1).all()
+    assert out["no_safe_action"].tolist() == [True]
+
+
+def test_out_may_be_an_input():
+    # means given as the previous result's actions, written into that same array: the inputs
+    # are read before any output is written.
+    q = batch_of_states(6, seed=7)
+    r = constellation.censor(**q, seed=1)
+    means = r["actions"].copy()
+    expected = constellation.censor(**dict(q, means=means), seed=2)
+    got = constellation.censor(**dict(q, means=r["actions"]), seed=2, out=r)
+    np.testing.assert_array_equal(got["actions"], expected["actions"])
+    np.testing.assert_array_equal(got["cost"], expected["cost"])
+
+
+def test_out_bad_input():
+    q = batch_of_states(4, seed=8)
+    r = constellation.censor(**q, seed=1)
+    with pytest.raises(ValueError, match="out: expected a dict"):
+        constellation.censor(**q, seed=1, out=[1, 2])
+    with pytest.raises(ValueError, match="out: has no entry 'cost'"):
+        constellation.censor(**q, seed=1, out={k: v for k, v in r.items() if k != "cost"})
+    with pytest.raises(ValueError, match=r"out\['cost'\]: not an array of this dtype.*float64"):
+        constellation.censor(**q, seed=1, out=dict(r, cost=r["cost"].astype(np.float32)))
+    with pytest.raises(ValueError, match=r"out\['actions'\]: shape \(4, 3, 2\).*\(4, 2\)"):
+        constellation.censor(**q, seed=1, out=constellation.censor(**q, seed=1, count=3))
+    with pytest.raises(ValueError, match=r"out\['unsafe'\]: not C-contiguous"):
+        constellation.censor(**q, seed=1, out=dict(r, unsafe=np.zeros(8, dtype=bool)[::2]))
+    frozen = dict(r, source=r["source"].copy())
+    frozen["source"].flags.writeable = False
+    with pytest.raises(ValueError, match=r"out\['source'\]: not C-contiguous, aligned and writeable"):
+        constellation.censor(**q, seed=1, out=frozen)
+    smaller = batch_of_states(3, seed=8)
+    with pytest.raises(ValueError, match=r"out\['actions'\]: shape \(4, 2\).*\(3, 2\)"):
+        constellation.censor(**smaller, seed=1, out=r)
+
+
+def test_arguments_by_position_and_by_name():
+    q = batch_of_states(3, seed=9)
+    net, s, m, sd, c = (q[k] for k in ("network", "states", "means", "stds_or_covariances",
+                                        "limit"))
+    a = constellation.censor(net, s, m, sd, c, seed=2)
+    b = constellation.censor(limit=c, stds_or_covariances=sd, means=m, states=s, network=net,
+                             seed=2)
+    np.testing.assert_array_equal(a["actions"], b["actions"])
+    with pytest.raises(TypeError, match="missing required argument 'stds_or_covariances'"):
+        constellation.censor(net, s, m)
+    with pytest.raises(TypeError, match="takes 5 positional arguments but 6 were given"):
+        constellation.censor(net, s, m, sd, c, m - 1)  # lower is keyword-only
+    with pytest.raises(TypeError, match="multiple values for 'means'"):
+        constellation.censor(net, s, m, sd, c, means=m)
+    with pytest.raises(TypeError, match="network: expected a constellation.Network"):
+        constellation.censor("net", s, m, sd, c)
+    with pytest.raises(ValueError, match="network is None"):
+        constellation.censor(None, s, m, sd, c)
