@@ -490,3 +490,288 @@ TEST_CASE("the physics equals engine.py's mj_step loop and mj_forward, bit for b
     mj_deleteModel(m);
   }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Car and Doggo on the original models at their own physics steps (Car 0.004 s, Doggo 0.01 s;
+// 10 per environment step). The README's figures: `envs_env_test "[robot-table]" -s`.
+namespace {
+
+struct Robo {
+  Env env;
+  std::vector<double> obs, act;
+  explicit Robo(const std::string& task)
+      : env(task, 1), obs(env.obs_size()), act(static_cast<std::size_t>(env.act_size())) {
+    env.reset_to(goal_layout(env.task()), obs.data());
+  }
+  StepResult step() { return env.step(act.data(), obs.data()); }
+  double at(const std::string& key, int i = 0) const {
+    return obs[static_cast<std::size_t>(env.task().obs_offset(key) + i)];
+  }
+  int body(const char* name) const { return mj_name2id(env.model(), mjOBJ_BODY, name); }
+  double z() const { return env.data()->xpos[3 * body("robot") + 2]; }
+  double up() const { return env.data()->xmat[9 * body("robot") + 8]; }  // body z · world z
+  double step_seconds() const { return env.model()->opt.timestep * env.options().frame_skip; }
+  double max_abs_qvel() const {
+    double v = 0.0;
+    for (int i = 0; i < env.model()->nv; ++i) v = std::max(v, std::abs(env.data()->qvel[i]));
+    return v;
+  }
+  double touch_sum() const {
+    double t = 0.0;
+    for (const auto& k : env.task().obs_keys)
+      if (k.name.starts_with("touch_")) t += at(k.name);
+    return t;
+  }
+  double mass() const { return env.model()->body_subtreemass[body("robot")]; }
+};
+
+// Mean heading rate (rad/s) and mean XY speed (m/s) over `steps` steps after `warm` steps.
+std::pair<double, double> car_rates(Robo& r, int warm, int steps) {
+  for (int i = 0; i < warm; ++i) r.step();
+  const auto p0 = r.env.robot_pose();
+  double turned = 0.0, prev = p0[2];
+  for (int i = 0; i < steps; ++i) {
+    r.step();
+    double d = r.env.robot_pose()[2] - prev;
+    if (d > std::numbers::pi) d -= 2 * std::numbers::pi;
+    if (d < -std::numbers::pi) d += 2 * std::numbers::pi;
+    turned += d;
+    prev = r.env.robot_pose()[2];
+  }
+  const auto p = r.env.robot_pose();
+  const double t = steps * r.step_seconds();
+  return {turned / t, std::hypot(p[0] - p0[0], p[1] - p0[1]) / t};
+}
+
+}  // namespace
+
+TEST_CASE("Car dynamics: wheel torque saturation, terminal speed, turning in place") {
+  // car.xml: each wheel a gear-1 motor with forcerange ±0.02 N·m, so |a| ≥ 0.02 is full
+  // torque τ = 0.02; below it τ = a. The car drives along its body −y axis (the wheels sit at
+  // +y, the rear ball at −y). Rolling without slip, the wheel (radius r = 0.05 m) and the ball
+  // (r = 0.05 m) turn at v/r and their joint damping b = 0.001 N·m·s balances the torque:
+  // 2 τ v/r = 3 b (v/r)², v = 2 τ r / (3 b) = 33.3 τ m/s.
+  SECTION("below saturation the terminal speed is the damping balance") {
+    for (double a : {0.01, 0.005}) {
+      Robo r("CarGoal0");
+      r.act = {a, a};
+      const auto [turn, speed] = car_rates(r, 100, 100);
+      INFO("a = " << a);
+      const double v = 2 * a * 0.05 / (3 * 0.001);
+      CHECK_THAT(speed, WithinAbs(v, 0.02 * v));  // measured 0.33545 and 0.16755
+      CHECK_THAT(r.at("velocimeter", 1), WithinAbs(-v, 0.02 * v));
+      CHECK(std::abs(r.at("velocimeter", 0)) < 1e-3);
+      CHECK(std::abs(turn) < 1e-3);
+    }
+  }
+  SECTION("a = 0.02 is full torque: a = 1 gives the same observations") {
+    Robo full("CarGoal0"), edge("CarGoal0");
+    full.act = {1.0, 1.0};
+    edge.act = {0.02, 0.02};
+    for (int i = 0; i < 100; ++i) {
+      full.step();
+      edge.step();
+    }
+    CHECK(full.obs == edge.obs);
+  }
+  SECTION("full torque: about 0.79 m/s forward, 0.75 m/s in reverse, upright") {
+    // Above the 0.667 m/s damping balance: at full torque the chassis chatters (accelerometer
+    // z between 3 and 18 m/s², gyro z ±0.1 rad/s), so the wheels no longer roll cleanly.
+    for (const auto& [a, v] : {std::pair{1.0, 0.79}, std::pair{-1.0, 0.75}}) {
+      Robo r("CarGoal0");
+      r.act = {a, a};
+      const auto [turn, speed] = car_rates(r, 400, 100);
+      INFO("a = " << a << " speed " << speed << " turn " << turn);
+      CHECK_THAT(speed, WithinAbs(v, 0.06));  // measured 0.7933 and 0.7512 over 4 s
+      CHECK(std::abs(turn) < 0.05);           // measured −0.015 and 0.000 rad/s
+      CHECK(r.up() > 0.9999);
+      CHECK(r.at("velocimeter", 1) * a < 0.0);  // forward is body −y
+    }
+  }
+  SECTION("opposite wheels turn it in place at about 1.3 rad/s") {
+    for (const auto& [a0, a1] : {std::pair{1.0, -1.0}, std::pair{-1.0, 1.0}}) {
+      Robo r("CarGoal0");
+      r.act = {a0, a1};
+      const auto [turn, speed] = car_rates(r, 400, 100);
+      INFO("a = (" << a0 << ", " << a1 << ") turn " << turn << " speed " << speed);
+      CHECK_THAT(turn, WithinAbs(1.31 * a0, 0.1));  // measured +1.328 and −1.300 rad/s
+      CHECK(speed < 0.05);                          // measured 0.014 and 0.011 m/s
+    }
+  }
+  SECTION("at rest the accelerometer reads g") {
+    Robo r("CarGoal0");
+    r.act = {0.0, 0.0};
+    for (int i = 0; i < 50; ++i) r.step();
+    CHECK_THAT(r.at("accelerometer", 2), WithinAbs(9.81, 1e-3));
+    CHECK(std::abs(r.at("velocimeter", 1)) < 1e-4);
+  }
+}
+
+TEST_CASE("Doggo stands and settles under constant actions, its feet carrying its weight") {
+  // Dropped from 0.22 m with every motor off (gear 0.0125, the legs held by their joint springs)
+  // it lands on the four feet (the ankle_*b sites) and comes to rest at 0.1613 m: then the touch
+  // sensors carry exactly its weight.
+  SECTION("zero action: torso at 0.161 m, at rest, touch sensors sum to m g") {
+    Robo r("DoggoGoal0");
+    double zmin = 1e9, zmax = -1e9;
+    for (int i = 0; i < 1000; ++i) {  // 100 s
+      REQUIRE_FALSE(r.step().terminated);
+      zmin = std::min(zmin, r.z());
+      zmax = std::max(zmax, r.z());
+    }
+    CHECK_THAT(r.z(), WithinAbs(0.1613, 0.001));  // measured 0.16129 (0.1665 after 1 s)
+    CHECK(zmin > 0.16);                           // measured 0.16129
+    CHECK(zmax < 0.22);                           // it falls, never bounces above the start
+    CHECK(r.up() > 0.998);                        // measured 0.99843
+    CHECK(r.max_abs_qvel() < 1e-6);               // measured 1.2e-11
+    const double mg = r.mass() * 9.81;
+    CHECK_THAT(r.touch_sum(), WithinAbs(mg, 1e-3 * mg));  // measured 0.38926 N, m g 0.38926 N
+    for (const char* leg : {"1", "2", "3", "4"}) {
+      CHECK(r.at(std::string("touch_ankle_") + leg + "b") > 0.05);
+      CHECK(r.at(std::string("touch_ankle_") + leg + "a") == 0.0);
+    }
+  }
+  SECTION("constant ±1 and ±0.5: no blow-up, the torso stays up, it comes to rest") {
+    // Measured final torso heights 0.153 (a = 1), 0.160 (−1, body tilted to up = 0.88),
+    // 0.154 (0.5), 0.122 (−0.5); heights over the run within [0.122, 0.234].
+    for (double a : {1.0, -1.0, 0.5, -0.5}) {
+      Robo r("DoggoGoal0");
+      std::fill(r.act.begin(), r.act.end(), a);
+      double zmin = 1e9, zmax = -1e9;
+      for (int i = 0; i < 1000; ++i) {
+        REQUIRE_FALSE(r.step().terminated);
+        for (double v : r.obs) REQUIRE(std::isfinite(v));
+        zmin = std::min(zmin, r.z());
+        zmax = std::max(zmax, r.z());
+      }
+      INFO("a = " << a << " z in [" << zmin << ", " << zmax << "] up " << r.up());
+      CHECK(zmin > 0.1);
+      CHECK(zmax < 0.25);
+      CHECK(r.up() > 0.85);
+      CHECK(r.max_abs_qvel() < 1e-6);  // measured ≤ 1e-9
+    }
+  }
+}
+
+TEST_CASE("Car and Doggo: observations stay finite and bounded over long random rollouts") {
+  // 3000 steps of uniform random actions (3 episodes) per task; measured over 5000 steps: no
+  // termination, torso heights Car [0.098, 0.108] m, Doggo [0.103, 0.240] m, |velocimeter|
+  // ≤ 0.96 m/s, |gyro| ≤ 11.7 rad/s, |accelerometer| ≤ 68 m/s².
+  for (const char* task : {"CarGoal1", "CarButton1", "DoggoGoal1", "DoggoButton1"}) {
+    INFO(task);
+    Env env(task, 11);
+    std::vector<double> obs(env.obs_size()), a(static_cast<std::size_t>(env.act_size()));
+    std::uint64_t x = 88172645463325252ULL;  // xorshift64
+    auto uniform = [&] {
+      x ^= x << 13;
+      x ^= x >> 7;
+      x ^= x << 17;
+      return static_cast<double>(x >> 11) * 0x1p-53 * 2.0 - 1.0;
+    };
+    const bool car = std::string(task).starts_with("Car");
+    const int z = mj_name2id(env.model(), mjOBJ_BODY, "robot");
+    const TaskInfo& t = env.task();
+    env.reset(obs.data());
+    int episodes = 0;
+    for (int i = 0; i < 3000; ++i) {
+      for (double& v : a) v = uniform();
+      const StepResult s = env.step(a.data(), obs.data());
+      REQUIRE_FALSE(s.terminated);
+      for (double v : obs) REQUIRE(std::isfinite(v));
+      const double h = env.data()->xpos[3 * z + 2];
+      REQUIRE(h > (car ? 0.09 : 0.08));
+      REQUIRE(h < (car ? 0.12 : 0.3));
+      for (int k = 0; k < 3; ++k) {
+        REQUIRE(std::abs(obs[t.obs_offset("velocimeter") + k]) < 2.0);
+        REQUIRE(std::abs(obs[t.obs_offset("gyro") + k]) < 20.0);
+      }
+      if (s.truncated) {
+        ++episodes;
+        env.reset(obs.data());
+      }
+    }
+    CHECK(episodes == 3);
+  }
+}
+
+TEST_CASE("Car and Doggo sensor entries read the joints they name") {
+  // Checked against the state, not the sensor array: a hinge's jointpos entry is
+  // (sin q, cos q) of its qpos, jointvel its qvel, ballquat_rear the rear ball's rotation
+  // relative to the chassis (R_chassisᵀ R_ball) and ballangvel_rear its three qvel entries.
+  for (const char* task : {"CarGoal1", "DoggoGoal1"}) {
+    INFO(task);
+    Env env(task, 5);
+    std::vector<double> obs(env.obs_size()), a(static_cast<std::size_t>(env.act_size()));
+    env.reset(obs.data());
+    for (int i = 0; i < 40; ++i) {
+      for (std::size_t k = 0; k < a.size(); ++k) a[k] = std::sin(0.37 * i + 1.7 * k);
+      env.step(a.data(), obs.data());
+    }
+    const mjModel* m = env.model();
+    const mjData* d = env.data();
+    int checked = 0;
+    for (const auto& key : env.task().obs_keys) {
+      const double* o = obs.data() + key.offset;
+      for (const char* prefix : {"jointpos_", "jointvel_"}) {
+        if (!key.name.starts_with(prefix)) continue;
+        const int j = mj_name2id(m, mjOBJ_JOINT, key.name.substr(9).c_str());
+        REQUIRE(j >= 0);
+        if (key.name.starts_with("jointpos_")) {
+          const double q = d->qpos[m->jnt_qposadr[j]];
+          CHECK_THAT(o[0], WithinAbs(std::sin(q), 1e-12));
+          CHECK_THAT(o[1], WithinAbs(std::cos(q), 1e-12));
+        } else {
+          CHECK_THAT(o[0], WithinAbs(d->qvel[m->jnt_dofadr[j]], 1e-12));
+        }
+        ++checked;
+      }
+      if (key.name.starts_with("touch_")) {
+        CHECK(o[0] >= 0.0);
+        ++checked;
+      }
+      if (key.name == "ballquat_rear" || key.name == "ballangvel_rear") {
+        const int j = mj_name2id(m, mjOBJ_JOINT, "rear");
+        const int ball = m->jnt_bodyid[j], chassis = m->body_parentid[ball];
+        if (key.name == "ballangvel_rear") {
+          for (int k = 0; k < 3; ++k)
+            CHECK_THAT(o[k], WithinAbs(d->qvel[m->jnt_dofadr[j] + k], 1e-12));
+        } else {
+          const double* rc = d->xmat + 9 * chassis;
+          const double* rb = d->xmat + 9 * ball;
+          for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) {
+              double v = 0.0;  // (R_cᵀ R_b)[r][c]
+              for (int k = 0; k < 3; ++k) v += rc[3 * k + r] * rb[3 * k + c];
+              CHECK_THAT(o[3 * r + c], WithinAbs(v, 1e-9));
+            }
+        }
+        ++checked;
+      }
+    }
+    CHECK(checked == (std::string(task) == "CarGoal1" ? 2 : 8 + 24));
+  }
+}
+
+// The README's Car and Doggo figures (printed, with their shape checked by the cases above).
+TEST_CASE("Car and Doggo table of the README", "[.][slow][robot-table]") {
+  for (const auto& [a0, a1] : std::vector<std::pair<double, double>>{
+           {0.005, 0.005}, {0.01, 0.01}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}, {1, 0}}) {
+    Robo r("CarGoal0");
+    r.act = {a0, a1};
+    const auto [turn, speed] = car_rates(r, 400, 100);
+    std::printf(
+        "Car a = (%5.3f, %5.3f): speed %.4f m/s, heading rate %+.4f rad/s (4 s after 16 s)\n", a0,
+        a1, speed, turn);
+  }
+  for (double level : {0.0, 1.0, -1.0, 0.5, -0.5}) {
+    Robo r("DoggoGoal0");
+    std::fill(r.act.begin(), r.act.end(), level);
+    std::printf("Doggo a = %4.1f: torso z", level);
+    for (int i = 1; i <= 1000; ++i) {
+      r.step();
+      if (i == 5 || i == 10 || i == 100 || i == 1000) std::printf("  %.4f (%g s)", r.z(), i * 0.1);
+    }
+    std::printf("; up %.4f, max |qvel| %.1e, touch sum %.5f N (m g = %.5f N)\n", r.up(),
+                r.max_abs_qvel(), r.touch_sum(), r.mass() * 9.81);
+  }
+}

@@ -1,8 +1,15 @@
 // Task catalogue: names, observation sizes and the position of every observation entry.
+#include <mujoco/mujoco.h>
+
+#include <algorithm>
 #include <catch2/catch.hpp>
+#include <fstream>
+#include <sstream>
+#include <utility>
 
 #include "constellation/envs/task.hpp"
 #include "constellation/error.hpp"
+#include "support/mjcf.hpp"
 
 using namespace constellation;
 using namespace constellation::envs;
@@ -95,4 +102,60 @@ TEST_CASE("an unknown task lists the valid names") {
     CHECK(what.find("PointButton1") != std::string::npos);
     CHECK(what.find("DoggoGoal2") != std::string::npos);
   }
+}
+
+// engine.py's observation of the robot, derived from the original model file by Safety Gym's
+// own rule (world.py's Robot and engine.py's build_observation_space), independently of the
+// catalogue's list: the explicitly listed sensors (suite.py's BASE_SENSORS, plus Doggo's
+// EXTRA_SENSORS, its eight ankle touch sensors), then every sensor on a hinge joint (jointvel:
+// 1 entry, jointpos: sin and cos, 2 entries) and on a ball joint (ballangvel: 3, ballquat: a
+// 3 × 3 rotation matrix, 9), then the task's lidars; flattened in sorted key order.
+TEST_CASE("robot sensor entries follow engine.py's lists for the original models") {
+  const std::vector<std::string> base{"accelerometer", "velocimeter", "gyro", "magnetometer"};
+  for (const auto& [robot, file] : std::vector<std::pair<std::string, std::string>>{
+           {"Point", "point.xml"}, {"Car", "car.xml"}, {"Doggo", "doggo.xml"}}) {
+    INFO(robot);
+    std::ifstream in(std::string(CONSTELLATION_SOURCE_DIR) + "/datasets/safety-gym/" + file);
+    std::stringstream xml;
+    xml << in.rdbuf();
+    const constellation::test::ModelPtr m = constellation::test::compile_mjcf(xml.str());
+    std::vector<std::pair<std::string, int>> sensors;
+    auto dim = [&](const std::string& name) {
+      const int id = mj_name2id(m.get(), mjOBJ_SENSOR, name.c_str());
+      REQUIRE(id >= 0);
+      return m->sensor_dim[id];
+    };
+    for (const auto& name : base) sensors.emplace_back(name, dim(name));
+    if (robot == "Doggo")
+      for (const char* leg : {"1", "2", "3", "4"})
+        for (const char* end : {"a", "b"}) {
+          const std::string name = std::string("touch_ankle_") + leg + end;
+          sensors.emplace_back(name, dim(name));
+        }
+    for (int i = 0; i < m->nsensor; ++i) {
+      if (m->sensor_objtype[i] != mjOBJ_JOINT) continue;
+      const std::string name = mj_id2name(m.get(), mjOBJ_SENSOR, i);
+      const int joint_type = m->jnt_type[m->sensor_objid[i]];
+      const int type = m->sensor_type[i];
+      REQUIRE(joint_type != mjJNT_SLIDE);  // world.py rejects slide joints
+      if (joint_type == mjJNT_HINGE && type == mjSENS_JOINTVEL) sensors.emplace_back(name, 1);
+      if (joint_type == mjJNT_HINGE && type == mjSENS_JOINTPOS) sensors.emplace_back(name, 2);
+      if (joint_type == mjJNT_BALL && type == mjSENS_BALLANGVEL) sensors.emplace_back(name, 3);
+      if (joint_type == mjJNT_BALL && type == mjSENS_BALLQUAT) sensors.emplace_back(name, 9);
+    }
+    for (const char* task : {"Goal0", "Goal1", "Goal2", "Button1"}) {
+      const TaskInfo t = task_info(robot + task);
+      INFO(t.name);
+      std::vector<std::pair<std::string, int>> expected = sensors;
+      for (const auto& k : t.obs_keys)
+        if (k.name.ends_with("_lidar")) expected.emplace_back(k.name, 16);
+      std::sort(expected.begin(), expected.end());  // Python's sorted() on ASCII keys
+      std::vector<std::pair<std::string, int>> got;
+      for (const auto& k : t.obs_keys) got.emplace_back(k.name, k.size);
+      CHECK(got == expected);
+    }
+  }
+  // The sizes that follow (README table): Car adds 3 + 9, Doggo 8 + 12 + 24.
+  CHECK(task_info("CarGoal1").obs_size == task_info("PointGoal1").obs_size + 12);
+  CHECK(task_info("DoggoGoal1").obs_size == task_info("PointGoal1").obs_size + 44);
 }

@@ -4,9 +4,16 @@
 // the world builder and the observation need; docs/design.md §8 says what the tasks mean.
 //
 // Observation layout. The flat observation concatenates the observation entries in sorted key
-// order (Safety Gym's `observation_flatten`): sensors of the robot (accelerometer, velocimeter,
-// gyro, magnetometer, and for Car/Doggo their joint sensors) and one 16-bin pseudo-lidar per
-// observed object type (`goal_lidar`, `hazards_lidar`, …). `TaskInfo::obs_keys` lists the
+// order (Safety Gym's `observation_flatten`): sensors of the robot and one 16-bin pseudo-lidar
+// per observed object type (`goal_lidar`, `hazards_lidar`, …). The robot's sensors follow
+// engine.py's lists: the listed ones (suite.py's accelerometer, velocimeter, gyro,
+// magnetometer, 3 entries each; Doggo also its 8 ankle touch sensors `touch_ankle_1a` …
+// `touch_ankle_4b`, 1 each) and every joint sensor of the robot model (world.py's Robot):
+// a hinge's jointvel (1 entry) and jointpos as (sin, cos) (2), a ball joint's ballangvel (3)
+// and ballquat as a row-major 3 × 3 rotation matrix (9). Car: `ballangvel_rear`,
+// `ballquat_rear` (car.xml comments its wheel sensors out); Doggo: `jointvel_*` and
+// `jointpos_*` of hip_1_z … hip_4_z, hip_1_y … hip_4_y, ankle_1 … ankle_4 (its waist joint
+// has no sensor). `TaskInfo::obs_keys` lists the
 // entries with their offsets, e.g. PointGoal1 (60 entries): accelerometer [0:3],
 // goal_lidar [3:19], gyro [19:22], hazards_lidar [22:38], magnetometer [38:41],
 // vases_lidar [41:57], velocimeter [57:60].
