@@ -280,13 +280,15 @@ py::handle mode_name(SamplingMode mode) {
 // One output array: the Python object and its data, written without the GIL.
 template <typename T>
 struct Output {
-  py::array_t<T> array;
+  // A py::object, not a py::array_t: array_t's default constructor makes an empty NumPy array.
+  py::object array;
   T* data = nullptr;
 
   // A new C-contiguous array (its entries are set by CensorOutputs::reset).
   void allocate(std::initializer_list<py::ssize_t> shape) {
-    array = new_uninitialized<T>(shape);
-    data = array.mutable_data();
+    py::array_t<T> a = new_uninitialized<T>(shape);
+    data = a.mutable_data();
+    array = std::move(a);
   }
   // The caller's array out[key]: exactly this dtype and shape, C-contiguous, aligned, writeable.
   void borrow(py::handle out, const py::str& key, const char* dtype, const Shape& shape) {
