@@ -2,6 +2,8 @@
 // environment on one thread, and a VecEnv batch of 16 on two threads, for PointGoal1 (the
 // target: ≥ 20 000 steps/s per core) and, for context, the other Point tasks. Actions are a
 // fixed pseudo-random sequence; episodes auto-reset (resets are inside the timing, 1 in 1000).
+// PointGoal1_process_cpu repeats the batch of 16 on 1 and 2 threads with the process's CPU time
+// (all threads) as cpu_time, for the thread-scaling figures.
 //   build-*/bench/bench_envs --benchmark_format=json
 #include <benchmark/benchmark.h>
 
@@ -50,6 +52,16 @@ BENCHMARK_CAPTURE(BM_VecEnvStep, PointGoal1, std::string("PointGoal1"))
     ->Args({16, 2})
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime()
+    ->MinTime(2.0);
+// Thread scaling of the batch of 16: the same runs with the CPU time of the whole process
+// (every OpenMP thread, spin-waiting included) instead of the main thread's, so that
+// real time × cores / CPU time shows how much of the second core the batch got.
+BENCHMARK_CAPTURE(BM_VecEnvStep, PointGoal1_process_cpu, std::string("PointGoal1"))
+    ->Args({16, 1})
+    ->Args({16, 2})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime()
     ->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_VecEnvStep, PointGoal0, std::string("PointGoal0"))
     ->Args({1, 1})
