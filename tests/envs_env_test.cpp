@@ -762,6 +762,8 @@ TEST_CASE("Car and Doggo table of the README", "[.][slow][robot-table]") {
     std::printf(
         "Car a = (%5.3f, %5.3f): speed %.4f m/s, heading rate %+.4f rad/s (4 s after 16 s)\n", a0,
         a1, speed, turn);
+    CHECK(speed < 1.0);  // within the range of the full-torque figures
+    CHECK(std::abs(turn) < 2.0);
   }
   for (double level : {0.0, 1.0, -1.0, 0.5, -0.5}) {
     Robo r("DoggoGoal0");
@@ -773,5 +775,6 @@ TEST_CASE("Car and Doggo table of the README", "[.][slow][robot-table]") {
     }
     std::printf("; up %.4f, max |qvel| %.1e, touch sum %.5f N (m g = %.5f N)\n", r.up(),
                 r.max_abs_qvel(), r.touch_sum(), r.mass() * 9.81);
+    CHECK(r.z() > 0.1);  // standing, not through the floor
   }
 }
