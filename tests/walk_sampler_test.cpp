@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -377,6 +378,32 @@ TEST_CASE("exact trials draw from π on frozen, partly built and growing trees",
   CHECK(walk_law_from_string("exact-trials") == WalkLaw::kExactTrials);
   CHECK(to_string(WalkLaw::kAlgorithm1) == "algorithm1");
   CHECK_THROWS_AS(walk_law_from_string("x"), InvalidInput);
+  CHECK_THROWS_WITH(walk_law_from_string("x"), Catch::StartsWith("unknown walk law 'x'"));
+  CHECK_THROWS_WITH(walk_law_from_string("x", "--law"),
+                    Catch::StartsWith("--law: unknown walk law 'x' (known: algorithm1, "));
+}
+
+TEST_CASE("one opportunistic count sets the three draw counts the law allows", "[walk]") {
+  WalkOptions o;
+  const WalkOptions defaults;
+  CHECK(set_opportunistic_draws(o, -1).empty());
+  CHECK(o.root_draws == defaults.root_draws);
+  CHECK(o.frontier_draws == defaults.frontier_draws);
+  CHECK(o.interior_draws == defaults.interior_draws);
+  CHECK(set_opportunistic_draws(o, 3).empty());
+  CHECK((o.root_draws == 3 && o.frontier_draws == 3 && o.interior_draws == 3));
+  for (WalkLaw law : {WalkLaw::kExactTrials, WalkLaw::kBoundTrials}) {
+    CAPTURE(to_string(law));
+    WalkOptions t;
+    t.law = law;
+    CHECK(set_opportunistic_draws(t, 2).empty());
+    CHECK((t.root_draws == 2 && t.frontier_draws == 2 && t.interior_draws == 0));
+    CHECK(t.validate().empty());  // no interior draws under a trial law
+  }
+  WalkOptions bad;
+  CHECK_THAT(set_opportunistic_draws(bad, -2),
+             Catch::StartsWith("opportunistic: must be -1 (defaults) or >= 0 (got -2)"));
+  CHECK(bad.root_draws == defaults.root_draws);  // nothing set
 }
 
 namespace {
@@ -401,11 +428,6 @@ WalkOptions bound_trials(int d, bool mutated = false) {
   o.tree.estimator = default_tree_estimator(d, true);
   o.mutation_retry_in_node = mutated;
   return o;
-}
-
-// The chi-square p-value of the draws' terminal counts against π's terminal probabilities.
-double terminal_p(const Constellation& ref, const Eigen::MatrixXd& X) {
-  return chi2_test(terminal_law(ref), terminal_counts(ref, X), static_cast<int>(X.cols()));
 }
 
 }  // namespace
@@ -540,6 +562,33 @@ TEST_CASE("bound trials: options and names", "[walk]") {
   CHECK(default_walk_sampler(2, WalkMode::kWalk) == "envelope-2d");
   CHECK(default_walk_sampler(2, WalkMode::kExact) == "exact-2d");
   CHECK(default_walk_sampler(5, WalkMode::kWalk) == "tilting");
+}
+
+TEST_CASE("bound trials in stages: stopping between trials changes no action", "[walk]") {
+  // sample_until stopped before every other descent and resumed gives the actions (bits,
+  // paths, counters) that sample() gives on an identical tree: the stops fall between
+  // complete trials and leave the action's streams where they were.
+  const Query q = query_at(net_of({2, 8, 8, 1}, 1), policy2(), 1e-3);
+  WalkSampler whole(q, bound_trials(2)), staged(q, bound_trials(2));
+  int stops = 0;
+  for (std::uint64_t i = 0; i < 20; ++i) {
+    const ActionReport a = whole.sample(i);
+    bool flip = false;
+    std::optional<ActionReport> b;
+    while (!(b = staged.sample_until(i, [&](const SampleCounters&) { return flip = !flip; })))
+      ++stops;
+    REQUIRE(a.outcome == SampleOutcome::kAction);
+    CHECK(b->outcome == a.outcome);
+    CHECK(b->source == a.source);
+    CHECK(b->action == a.action);
+    CHECK(b->path == a.path);
+    CHECK(b->counters.nodes_expanded == a.counters.nodes_expanded);
+    CHECK(b->counters.draws == a.counters.draws);
+    CHECK(b->counters.restarts == a.counters.restarts);
+  }
+  CHECK(stops > 20);
+  WalkSampler lazy(q, WalkOptions{});
+  CHECK_THROWS_AS(lazy.sample_until(0, [](const SampleCounters&) { return false; }), InvalidInput);
 }
 
 TEST_CASE("the lazy walk: every action is safe, reports are consistent", "[walk]") {

@@ -10,6 +10,8 @@
 #include <string_view>
 #include <vector>
 
+#include "constellation/sample_counters.hpp"
+
 namespace constellation {
 
 enum class ActionSource {
@@ -30,18 +32,6 @@ enum class SampleOutcome {
 };
 std::string_view to_string(SampleOutcome s);
 
-// Work counters; summed over a batch by operator+=.
-struct SampleCounters {
-  std::int64_t nodes_expanded = 0;  // stars created in the tree
-  std::int64_t bound_calls = 0;
-  std::int64_t mass_calls = 0;
-  std::int64_t lp_calls = 0;
-  std::int64_t draws = 0;     // truncated or plain Gaussian draws evaluated
-  std::int64_t restarts = 0;  // walk restarts after discovering unsafe mass
-  double microseconds = 0.0;  // wall time of this action
-  SampleCounters& operator+=(const SampleCounters& o);
-};
-
 struct ActionReport {
   SampleOutcome outcome = SampleOutcome::kAction;
   Eigen::VectorXd action;
@@ -54,7 +44,8 @@ struct ActionReport {
   double log_path_probability = 0.0;
   // Log-density of the action under the law the sampler used at that moment (docs/design.md §3).
   double log_density = std::numeric_limits<double>::quiet_NaN();
-  // auto mode: the rejection draws tried before the tree (k); −1 in the other modes.
+  // auto mode: the rejection proposals made for this action (by counted work), or k (a fixed
+  // or online k); −1 in the other modes.
   std::int64_t rejection_draws = -1;
   SampleCounters counters;
 };

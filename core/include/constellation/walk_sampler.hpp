@@ -61,6 +61,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -70,10 +71,11 @@
 #include "constellation/action_report.hpp"
 #include "constellation/constellation.hpp"
 #include "constellation/query.hpp"
-#include "constellation/tilting.hpp"
 #include "constellation/truncated_sampler.hpp"
 
 namespace constellation {
+
+class TiltingSampler;
 
 enum class WalkMode { kWalk, kExact };
 std::string_view to_string(WalkMode m);
@@ -109,8 +111,9 @@ enum class WalkLaw {
   kBoundTrials,
 };
 std::string_view to_string(WalkLaw l);
-// "algorithm1", "exact-trials" or "bound-trials"; throws InvalidInput otherwise.
-WalkLaw walk_law_from_string(std::string_view name);
+// "algorithm1", "exact-trials" or "bound-trials"; throws InvalidInput otherwise (its message
+// prefixed by "OPTION: " when `option` is given, e.g. the command-line flag).
+WalkLaw walk_law_from_string(std::string_view name, std::string_view option = {});
 std::vector<std::string> walk_law_names();
 
 struct WalkOptions {
@@ -153,6 +156,13 @@ struct WalkOptions {
   std::string validate() const;
 };
 
+// The seed paper's one count of opportunistic draws (`constellation sample --opportunistic`,
+// Python's censor(opportunistic=)): k ≥ 0 sets root_draws and frontier_draws to k, and
+// interior_draws to k under kAlgorithm1 (the trial laws make none at interior nodes); −1 keeps
+// the defaults. Reads o.law, so set the law first. Names the invalid count (k < −1, nothing
+// set); empty when applied.
+std::string set_opportunistic_draws(WalkOptions& o, int k);
+
 // The truncated sampler used when WalkOptions::sampler is empty: for d ≤ 2 "envelope-2d" in
 // walk mode (a region serves few draws: small set-up) and "exact-2d" in exact mode (the
 // resolved tree's regions serve many draws: the table amortises); "tilting" for d ≥ 3.
@@ -172,6 +182,14 @@ class WalkSampler {
   // One action. outcome kNoSafeAction when the root is (or becomes) dead, kBudget when the node
   // budget (exact mode, or an expansion the walk needs) or a sampler budget stops it.
   ActionReport sample(std::uint64_t draw_index);
+  // Action `draw_index` in stages (walk mode under exact-trials or bound-trials; InvalidInput
+  // otherwise): runs descents, each one complete trial with the refinement after it, until the
+  // action is served (returned, as sample() would) or stop(counters of this action so far) is
+  // true before a trial (nullopt). A later call with the same draw_index resumes the same
+  // action, its streams and counters where they stopped; a call with another index, or
+  // sample(), abandons it. With a stop that never fires this is sample(draw_index).
+  std::optional<ActionReport> sample_until(std::uint64_t draw_index,
+                                           const std::function<bool(const SampleCounters&)>& stop);
 
   const Constellation& constellation() const { return tree_; }
   Constellation& constellation() { return tree_; }
@@ -193,6 +211,8 @@ class WalkSampler {
     double log_path = 0.0;
   };
   void init_samplers();
+  // One descent from the root: the action, or nullopt for a restart.
+  std::optional<ActionReport> descend(Draw& D);
   Draw start_draw(std::uint64_t draw_index) const;
   ActionReport finish(Draw& D, ActionReport r);
   ActionReport no_action(Draw& D, SampleOutcome outcome);
@@ -224,6 +244,8 @@ class WalkSampler {
   SampleCounters totals_;
   std::int64_t bound_violations_ = 0;
   bool exact_resolved_ = false;
+  std::unique_ptr<Draw> pending_;  // sample_until's unfinished action
+  std::uint64_t pending_index_ = 0;
 };
 
 }  // namespace constellation
