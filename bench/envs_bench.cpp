@@ -11,10 +11,14 @@
 #include <string>
 #include <vector>
 
+#include <mujoco/mujoco.h>
+
+#include "constellation/envs/env.hpp"
 #include "constellation/envs/vec_env.hpp"
 
 namespace {
 
+using constellation::envs::Env;
 using constellation::envs::VecEnv;
 
 void fill_actions(std::vector<double>& a, long long step) {
@@ -46,6 +50,38 @@ void BM_VecEnvStep(benchmark::State& state, const std::string& task) {
   state.counters["cost_rate_env0"] = cost / static_cast<double>(state.iterations());
 }
 
+// The physics alone: `frame_skip` bare mj_step calls per iteration on a copy of the task's
+// compiled world (its model, explicit contact pairs included, and a reset state), the controls
+// set from the same action sequence; no observation, lidar, reward or cost. Next to
+// BM_VecEnvStep/TASK/1/1 in the same run it shows how much of an environment step is MuJoCo's,
+// i.e. the floor of the steps-per-second figure with the benchmark's physics.
+void BM_PhysicsOnly(benchmark::State& state, const std::string& task) {
+  Env env(task, 1);
+  std::vector<double> obs(env.obs_size());
+  env.reset(obs.data());
+  const mjModel* m = env.model();
+  mjData* d = mj_makeData(m);
+  mj_copyData(d, m, env.data());
+  const int skip = env.options().frame_skip;
+  std::vector<double> a(static_cast<std::size_t>(m->nu));
+  long long step = 0;
+  for (auto _ : state) {
+    fill_actions(a, step++);
+    for (int i = 0; i < m->nu; ++i) d->ctrl[i] = a[static_cast<std::size_t>(i)];
+    for (int k = 0; k < skip; ++k) mj_step(m, d);
+    benchmark::DoNotOptimize(d->qpos);
+  }
+  mj_deleteData(d);
+  state.SetItemsProcessed(state.iterations());  // environment steps' worth of physics
+  state.counters["env_steps_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["physics_steps_per_env_step"] = skip;
+}
+
+BENCHMARK_CAPTURE(BM_PhysicsOnly, PointGoal1, std::string("PointGoal1"))
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime()
+    ->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_VecEnvStep, PointGoal1, std::string("PointGoal1"))
     ->Args({1, 1})
     ->Args({16, 1})
