@@ -1394,7 +1394,7 @@ def section_fresh_targets(R, fresh_dir):
     """The first action on a fresh tree (a new query per action, as a training loop pays it)."""
     runs = {}
     # per size the run of the current default rule of auto (the first file present)
-    for names in (("d2.txt",), ("d12_auto_by_work.txt", "d12.txt")):
+    for names in (("d2.txt",), ("d12.txt",)):
         path = next((os.path.join(fresh_dir, n) for n in names
                      if os.path.exists(os.path.join(fresh_dir, n))), None)
         if path:
