@@ -5,6 +5,7 @@
 // format defines, and the output says whether clipping changed anything.
 #include <fmt/format.h>
 
+#include <cmath>
 #include <memory>
 #include <string>
 
@@ -48,6 +49,14 @@ int run(const EvalOptions& o) {
     y = net.forward(used);
     pattern = net.activation_pattern(used);
   }
+  // Finite inputs can still overflow a layer (1e308 times a weight above 1): JSON has no
+  // infinity, and a null in "output" would be a silent wrong number.
+  for (Eigen::Index i = 0; i < y.size(); ++i)
+    if (!std::isfinite(y[i]))
+      throw InvalidInput(fmt::format(
+          "the output of {} overflows at this input (output {} is {}): inputs of this magnitude "
+          "are outside what float64 can evaluate",
+          o.network, i, y[i]));
   json report = output_envelope("eval", 1);
   report["network"] = o.network;
   report["input_size"] = net.input_size();

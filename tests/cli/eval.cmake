@@ -50,3 +50,10 @@ add_test(NAME cli:eval:malformed_input
                  ${_nets}/random_2x8x8x1_seed1.json)
 set_tests_properties(cli:eval:malformed_input PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
   "error: --input: item 1 \\('x'\\) is not a finite number.*exit=3")
+
+# Finite inputs whose output overflows float64: a message and exit 3, not a null in the JSON.
+add_test(NAME cli:eval:overflow
+         COMMAND sh -c "\"$0\" eval \"$1\" --input 1e308,-1e308 2>&1; echo \"exit=$?\"" ${_cli}
+                 ${_nets}/random_2x8x8x1_seed1.json)
+set_tests_properties(cli:eval:overflow PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION
+  "error: the output of .*random_2x8x8x1_seed1.json overflows at this input.*exit=3")
