@@ -75,11 +75,13 @@ def _nanmean(xs):
 def table1(shards: list[dict], last_fraction: float = 0.5) -> dict:
     """Per robot: TPR/TNR of both models scored online on held-out later data (each epoch's
     data scored by the models trained on the epochs before it), averaged over the last half of
-    the epochs of each unconstrained PPO run, then mean ± sd over seeds."""
+    the epochs of each unconstrained PPO run, then mean ± sd over seeds. One task per robot,
+    Goal1 (the paper's Table 1 is per robot; Figure 1's Button1 and Goal2 runs are other data
+    and stay out of it)."""
     per = {}
     for s in shards:
         r = s["config"]["run"]
-        if r["algo"] != "ppo" or r["layer"] != "none":
+        if r["algo"] != "ppo" or r["layer"] != "none" or not r["task"].endswith("Goal1"):
             continue
         ms = s["metrics"]
         if len(ms) < 2:

@@ -25,7 +25,8 @@ def shard(task, layer, seed, tprs, algo="ppo"):
 def test_table1_averages_the_last_half_then_seeds():
     shards = [shard("PointGoal1", "none", 0, [float("nan"), 0.1, 0.2, 0.3, 0.5]),
               shard("PointGoal1", "none", 1, [float("nan"), 0.1, 0.2, 0.5, 0.7]),
-              shard("PointGoal1", "linear", 0, [0.9] * 5)]    # not unconstrained PPO: ignored
+              shard("PointGoal1", "linear", 0, [0.9] * 5),    # not unconstrained PPO: ignored
+              shard("PointButton1", "none", 0, [0.9] * 5)]    # not Goal1: other data, ignored
     t = table1(shards)
     # last half of 5 epochs = epochs 2..4 (k0 = int(5 * 0.5) = 2)
     assert math.isclose(t["point"]["linear_tpr"], ((0.2 + 0.3 + 0.5) / 3 + (0.2 + 0.5 + 0.7) / 3) / 2)
