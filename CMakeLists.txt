@@ -27,9 +27,14 @@ find_package(Boost 1.74 REQUIRED)
 find_package(GLPK REQUIRED)
 find_package(Random123 REQUIRED)
 
+# -fno-sanitize-recover: a UBSan report ends the process (a non-zero exit fails its test), so
+# that nothing passes with a report buried in the log; ASan always stops at its first report.
+# GCC's `undefined` leaves out float-cast-overflow (a double out of an integer's range is UB);
+# clang's includes it.
 if(CONSTELLATION_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 # ThreadSanitizer sees through OpenMP only with LLVM's libomp and its Archer tool (libarcher,
 # loaded by OMP_TOOL_LIBRARIES): GCC's libgomp synchronises with futexes TSan cannot see.

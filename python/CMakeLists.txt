@@ -3,10 +3,31 @@
 # <build>/python/, so `PYTHONPATH=<build>/python /usr/bin/python3 -c "import constellation"`
 # works from the build tree. Debian's interpreter is /usr/bin/python3 (its numpy, torch and
 # pytest are Debian packages); another python3 first on PATH is ignored.
+# In an ASan build (the asan preset) the module is instrumented too and its tests run Debian's
+# uninstrumented interpreter with the ASan runtime preloaded (it must be the first library
+# loaded), and libstdc++ right after it: ASan resolves the real __cxa_throw when it starts, and
+# python3 does not link libstdc++, so without it the first C++ throw aborts in ASan's
+# interceptor. CONSTELLATION_PYTHON_TEST_ENV carries that to the pytest suites here and in
+# tests/experiments. Leak detection is off there only: CPython and numpy keep interned objects
+# and arenas until exit, which LSan would report as leaks that are not ours. The C++ tests keep it.
+set(CONSTELLATION_PYTHON_TEST_ENV "")
 if(CONSTELLATION_SANITIZE)
-  message(STATUS "Python module: skipped in a sanitizer build (ASan would need LD_PRELOAD)")
-  return()
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
+                  OUTPUT_VARIABLE _asan_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so.6
+                  OUTPUT_VARIABLE _cxx_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
+  foreach(_runtime IN ITEMS "${_asan_runtime}" "${_cxx_runtime}")
+    if(NOT IS_ABSOLUTE "${_runtime}" OR NOT EXISTS "${_runtime}")
+      message(FATAL_ERROR "ASan build: a runtime to preload for the Python tests is missing "
+                          "(${CMAKE_CXX_COMPILER} -print-file-name: ${_runtime})")
+    endif()
+  endforeach()
+  set(CONSTELLATION_PYTHON_TEST_ENV
+      "LD_PRELOAD=${_asan_runtime} ${_cxx_runtime}"
+      "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:strict_string_checks=1")
+  message(STATUS "Python module: ASan build, tests preload ${_asan_runtime}")
 endif()
+set(CONSTELLATION_PYTHON_TEST_ENV "${CONSTELLATION_PYTHON_TEST_ENV}" PARENT_SCOPE)
 if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(Python3_EXECUTABLE /usr/bin/python3)
 endif()
@@ -41,6 +62,10 @@ if(CONSTELLATION_BUILD_TESTS)
     set_tests_properties(python:${test_name} PROPERTIES
       LABELS unit
       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;CONSTELLATION_CLI=$<TARGET_FILE:constellation>;CONSTELLATION_VEC_ENV_REFERENCE=$<TARGET_FILE:vec_env_reference>;PYTHONDONTWRITEBYTECODE=1")
+    if(CONSTELLATION_PYTHON_TEST_ENV)
+      set_property(TEST python:${test_name} APPEND PROPERTY ENVIRONMENT
+                   ${CONSTELLATION_PYTHON_TEST_ENV})
+    endif()
   endforeach()
 endif()
 
