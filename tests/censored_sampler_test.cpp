@@ -47,6 +47,19 @@ bool same_report(const ActionReport& a, const ActionReport& b) {
          a.counters.restarts == b.counters.restarts && a.rejection_draws == b.rejection_draws;
 }
 
+// Two samples of actions from the same law: a two-sample KS test per coordinate (p > 1e-6
+// each: false-failure probability ≤ 2e-6 for d = 2).
+void check_same_law_per_coordinate(const QueryResult& a, const QueryResult& b, int d) {
+  for (int i = 0; i < d; ++i) {
+    std::vector<double> xa, xb;
+    for (const ActionReport& x : a.actions) xa.push_back(x.action[i]);
+    for (const ActionReport& x : b.actions) xb.push_back(x.action[i]);
+    const auto ks = stats::ks_two_sample(xa, xb);
+    CAPTURE(i, ks.p_value);
+    CHECK(ks.p_value > 1e-6);
+  }
+}
+
 }  // namespace
 
 TEST_CASE("sampling mode names round-trip; unknown names are rejected", "[censored]") {
@@ -326,14 +339,7 @@ TEST_CASE("auto: exact in law whichever stage serves; the path and k are reporte
     CHECK(by_rejection > 0);
     CHECK(by_rejection < 6000);
     CHECK(a.stats.tree.has_value());
-    for (int i = 0; i < 2; ++i) {
-      std::vector<double> xa, xr;
-      for (const ActionReport& x : a.actions) xa.push_back(x.action[i]);
-      for (const ActionReport& x : r.actions) xr.push_back(x.action[i]);
-      const auto ks = stats::ks_two_sample(xa, xr);
-      CAPTURE(i, ks.p_value);
-      CHECK(ks.p_value > 1e-6);
-    }
+    check_same_law_per_coordinate(a, r, 2);
   }
   CensoredSamplerOptions bad;
   bad.auto_rejection_draws = -3;
@@ -378,14 +384,7 @@ TEST_CASE("auto by counted work: both stages serve, exact in law against rejecti
   CHECK(by_rejection > 200);
   CHECK(by_rejection < 1800);
   CHECK(late_rejection > 100);
-  for (int i = 0; i < 2; ++i) {
-    std::vector<double> xa, xr;
-    for (const ActionReport& x : a.actions) xa.push_back(x.action[i]);
-    for (const ActionReport& x : r.actions) xr.push_back(x.action[i]);
-    const auto ks = stats::ks_two_sample(xa, xr);
-    CAPTURE(i, ks.p_value);
-    CHECK(ks.p_value > 1e-6);
-  }
+  check_same_law_per_coordinate(a, r, 2);
 }
 
 TEST_CASE("auto by counted work: bit-identical for 1 and 2 threads where the tree serves",

@@ -17,6 +17,17 @@ def env_states(cx, n=16, seed=3):
     return torch.rand(n, 60, generator=g, dtype=torch.float64), -np.ones(2), np.ones(2)
 
 
+def dead_model(obs_size: int) -> NonlinearCostModel:
+    """The 8-8 cost model with every weight zero and output bias 1: f ≡ 1 (a root proven dead
+    for any C < 1); tests add weights to shape f."""
+    m = NonlinearCostModel(obs_size, 2, [8, 8])
+    with torch.no_grad():
+        for p in m.net.parameters():
+            p.zero_()
+        m.net[-1].bias.fill_(1.0)
+    return m
+
+
 def test_exported_network_equals_torch_model(cx):
     torch.manual_seed(1)
     obs, lo, hi = env_states(cx, 8)
@@ -66,11 +77,7 @@ def test_nonlinear_layer_actions_satisfy_the_model(cx, seed):
 def test_nonlinear_layer_counts_no_safe_action(cx):
     torch.manual_seed(0)
     obs, lo, hi = env_states(cx, 4)
-    m = NonlinearCostModel(obs.shape[1], 2, [8, 8])
-    with torch.no_grad():
-        for p in m.net.parameters():
-            p.zero_()
-        m.net[-1].bias.fill_(1.0)          # f ≡ 1 > C everywhere: no safe action
+    m = dead_model(obs.shape[1])           # f ≡ 1 > C everywhere: no safe action
     layer = NonlinearLayer(cx, m, 0.5, lo, hi, logprob="gaussian", mode="walk", time_limit_ms=0.0,
                            is_samples=4)
     mu, log_std = torch.zeros(4, 2), torch.full((4, 2), -0.5)
@@ -86,15 +93,12 @@ def test_least_cost_fallback_executes_the_candidate_of_least_model_cost(cx):
     minimum over its seeded candidates; the same seed gives the same actions."""
     torch.manual_seed(0)
     obs, lo, hi = env_states(cx, 6)
-    m = NonlinearCostModel(obs.shape[1], 2, [8, 8])
+    m = dead_model(obs.shape[1])
     with torch.no_grad():
-        for p in m.net.parameters():
-            p.zero_()
         m.net[0].weight[0, -2:] = 1.0     # hidden unit 0 = relu(a₀ + a₁ + 3) after scaling
         m.net[0].bias[0] = 3.0
         m.net[2].weight[0, 0] = 1.0
-        m.net[-1].weight[0, 0] = 1.0
-        m.net[-1].bias.fill_(1.0)         # f ≥ 1 > C = 0.5 everywhere
+        m.net[-1].weight[0, 0] = 1.0      # f = 1 + that unit ≥ 1 > C = 0.5 everywhere
     mu, log_std = torch.full((6, 2), 0.5), torch.full((6, 2), -0.5)
     draw = mu + torch.exp(log_std) * torch.randn(6, 2)
     kw = dict(logprob="gaussian", mode="walk", time_limit_ms=0.0, is_samples=4)
