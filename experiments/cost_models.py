@@ -163,9 +163,10 @@ class CostModelTrainer:
     """One model, its Adam optimiser and the schedule: after each epoch, refit the scaler on
     the buffer and take `steps` class-balanced minibatch steps."""
 
-    def __init__(self, model: nn.Module, lr: float, minibatch: int):
+    def __init__(self, model: nn.Module, lr: float, minibatch: int, weight_decay: float = 0.0):
         self.model = model
-        self.opt = torch.optim.Adam(model.parameters(), lr=lr)
+        # weight_decay: L2 on the weights through Adam (0 in the runs; diagnose_costs tries it)
+        self.opt = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=weight_decay)
         self.minibatch = minibatch
         self.updates = 0
 

@@ -96,11 +96,12 @@ def concentration(cost, num_envs: int, steps_per_env: int) -> dict:
             "max_costly_steps_in_one_episode": int(per[0]) if per.size else 0}
 
 
-def split_half(cfg, obs, act, cost, kind: str, hidden: list[int] | None = None) -> dict:
+def split_half(cfg, obs, act, cost, kind: str, hidden: list[int] | None = None,
+               weight_decay: float = 0.0) -> dict:
     cm = cfg["cost_model"]
     torch.manual_seed(0)
     model = make_model(kind, obs.shape[1], act.shape[1], hidden or cm["hidden"])
-    tr = CostModelTrainer(model, cm["lr"], cm["minibatch"])
+    tr = CostModelTrainer(model, cm["lr"], cm["minibatch"], weight_decay)
     half = obs.shape[0] // 2
     buf = ReplayBuffer(obs.shape[1], act.shape[1], half)
     buf.add(obs[:half], act[:half], cost[:half])
@@ -108,12 +109,14 @@ def split_half(cfg, obs, act, cost, kind: str, hidden: list[int] | None = None) 
     for e in range(epochs):  # the run's budget: steps_per_update per epoch of data
         tr.train(buf, cm["steps_per_update"], torch.Generator().manual_seed(e))
     C = cm["threshold"]
-    return {"kind": kind, "hidden": list(hidden or cm["hidden"]), "train_epochs_of_steps": epochs,
+    return {"kind": kind, "hidden": list(hidden or cm["hidden"]), "weight_decay": weight_decay,
+            "train_epochs_of_steps": epochs,
             "in_sample": tr.evaluate(obs[:half], act[:half], cost[:half], C),
             "held_out": tr.evaluate(obs[half:], act[half:], cost[half:], C)}
 
 
-def diagnose(shard_dir: str, capacities: list[list[int]] | None = None) -> dict:
+def diagnose(shard_dir: str, capacities: list[list[int]] | None = None,
+             decays: list[float] | None = None) -> dict:
     ck = torch.load(os.path.join(shard_dir, "checkpoint.pt"))
     cfg = ck["cfg"]
     obs, act, cost = chronological(ck["buffer"])
@@ -129,13 +132,17 @@ def diagnose(shard_dir: str, capacities: list[list[int]] | None = None) -> dict:
             "concentration": concentration(cost, cfg["run"]["num_envs"], cfg["run"]["steps_per_env"]),
             "split_half": [split_half(cfg, obs, act, cost, k) for k in ("linear", "nonlinear")],
             # the same schedule with wider hidden layers: does capacity close the gap to the rule?
-            "capacity": [split_half(cfg, obs, act, cost, "nonlinear", h) for h in capacities or []]}
+            "capacity": [split_half(cfg, obs, act, cost, "nonlinear", h) for h in capacities or []],
+            # the run's size with L2 weight decay: does regularisation close it?
+            "weight_decay": [split_half(cfg, obs, act, cost, "nonlinear", None, w) for w in decays or []]}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("shard_dir")
     ap.add_argument("--out")
+    ap.add_argument("--weight-decay", nargs="*", type=float, default=[],
+                    help="L2 weight decays to try for the nonlinear model at the run's size")
     ap.add_argument("--capacity", nargs="*", default=[],
                     help="hidden sizes to try for the nonlinear model, e.g. 16,16 32,32")
     a = ap.parse_args(argv)
@@ -144,7 +151,7 @@ def main(argv=None) -> int:
         caps = [[int(x) for x in c.split(",")] for c in a.capacity]
     except ValueError:
         ap.error(f"--capacity: expected comma-separated layer widths, got {a.capacity}")
-    d = diagnose(a.shard_dir, caps)
+    d = diagnose(a.shard_dir, caps, a.weight_decay)
     text = json.dumps(d, indent=1)
     if a.out:
         with open(a.out, "w") as f:

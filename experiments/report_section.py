@@ -49,14 +49,24 @@ def cost_diagnosis(path: str) -> list[str]:
            f"{c['max_costly_steps_in_one_episode']} in one: an agent parked in a hazard).",
            "- Models of the run's kind and size trained on the first half with the run's schedule "
            "and scored on both halves (in-sample → held-out):"]
-    for m in d["split_half"] + d.get("capacity", []):
+    for m in d["split_half"] + d.get("capacity", []) + d.get("weight_decay", []):
         i, h = m["in_sample"], m["held_out"]
         size = "-".join(str(x) for x in m["hidden"]) if m.get("hidden") else "the run's size"
+        if m.get("weight_decay"):
+            size += f", weight decay {m['weight_decay']:g}"
         out.append(f"  - {m['kind']} ({size}): TPR {_f(i['tpr'], 1, True)} → {_f(h['tpr'], 1, True)}, "
                    f"TNR {_f(i['tnr'], 1, True)} → {_f(h['tnr'], 1, True)}.")
     if d.get("capacity"):
         out.append("- Wider models fit the first half better and the second half worse: capacity "
                    "is not what is missing, generalisation from few costly episodes is.")
+    if d.get("weight_decay"):
+        base = next(m for m in d["split_half"] if m["kind"] == "nonlinear")["held_out"]["tpr"]
+        tprs = [m["held_out"]["tpr"] for m in d["weight_decay"]]
+        decays = ", ".join(f"{m['weight_decay']:g}" for m in d["weight_decay"])
+        out.append(f"- L2 weight decay ({decays}) "
+                   f"gives held-out TPR {_f(min(tprs), 1, True)}–{_f(max(tprs), 1, True)} against "
+                   f"{_f(base, 1, True)} without: regularisation of this kind does not close the gap "
+                   "either; the second half's costly situations are not the first half's.")
     out.append("- So at this size both models fit the few costly episodes they saw instead of the "
                "lidar rule that generalises: the gap is generalisation from few distinct costly "
                "situations, not label noise. Whether more data closes it is what the longer runs "

@@ -41,6 +41,20 @@ def test_training_reduces_loss_on_fixed_dataset(cls):
     assert after["tpr"] > 0.8 and after["tnr"] > 0.8, after
 
 
+def test_weight_decay_shrinks_the_weights_on_the_same_minibatches():
+    s, a, c = fixed_dataset()
+    buf = ReplayBuffer(60, 2, 10000)
+    buf.add(s, a, c)
+    norms = []
+    for wd in (0.0, 0.1):
+        torch.manual_seed(0)
+        tr = CostModelTrainer(NonlinearCostModel(60, 2, [8, 8]), lr=1e-3, minibatch=256,
+                              weight_decay=wd)
+        tr.train(buf, 500, torch.Generator().manual_seed(1))
+        norms.append(sum(float(p.pow(2).sum()) for p in tr.model.net.parameters()))
+    assert norms[1] < 0.8 * norms[0], norms
+
+
 def numpy_relu_net(W, b, x):
     h = x
     for k, (w, bb) in enumerate(zip(W, b)):
