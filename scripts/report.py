@@ -1502,9 +1502,42 @@ def section_verify(R, verify_dir, machine):
 
 # --- regression comparison -----------------------------------------------------------------
 
-def section_compare(R, cmp_doc):
+def section_gate(R, gate_dir):
+    """The instruction-count regression gate (scripts/bench_compare --gate): unchanged code
+    against itself must pass, the planted slowdown must be flagged."""
+    pairs = [(os.path.basename(p), load_json(p))
+             for p in sorted(glob.glob(os.path.join(gate_dir, "pair-*.json")))]
+    planted = [(os.path.basename(p), load_json(p)) for p in
+               sorted(glob.glob(os.path.join(gate_dir, "planted-forward-slowdown", "gate-vs-*.json")))]
+    if not pairs and not planted:
+        return
+    R.add("### The gate: instruction counts")
+    R.add()
+    R.add("Wall and CPU times on this 2-core shared machine vary too much between runs to gate "
+          "(the check below is advisory). `scripts/bench_instructions` counts instructions "
+          "(callgrind) of the primitives and `scripts/bench_compare --gate` compares two such runs "
+          "with thresholds calibrated on repeated runs of the same code "
+          "(reports/bench/gate/calibration-instructions.json). Runs of unchanged code against each "
+          "other, and the planted slowdown of the two forward primitives against unchanged runs:")
+    R.add()
+    rows = [(f"unchanged: {n}", d.get("status"), d.get("flagged")) for n, d in pairs if d]
+    rows += [(f"planted slowdown: {n}", d.get("status"), d.get("flagged")) for n, d in planted if d]
+    R.add(table(["comparison", "status", "flagged"], rows))
+    R.add()
+    clean = sum(1 for _, d in pairs if d and d.get("status") == "ok")
+    caught = sum(1 for _, d in planted if d and d.get("status") == "regressions")
+    R.headline.append(f"regression gate (instruction counts): unchanged code passes **{clean} of "
+                      f"{len(pairs)}** comparisons, the planted slowdown is flagged in **{caught} of "
+                      f"{len(planted)}**")
+
+
+def section_compare(R, cmp_doc, gate_dir=None):
     R.add("## Regression check against the stored baseline")
     R.add()
+    if gate_dir:
+        section_gate(R, gate_dir)
+        R.add("### Advisory: wall time against the stored baseline")
+        R.add()
     if not cmp_doc:
         R.add("reports/bench/compare.json is missing (scripts/bench_compare did not run).")
         R.add()
@@ -1541,8 +1574,9 @@ def section_compare(R, cmp_doc):
                       f"{r['ratio']:.3f}", f"{r['normalised']:.3f}", f"±{100 * r['noise']:.0f} %")
                      for s, r in flagged]))
         R.add()
-    R.headline.append(f"regression check: **{cmp_doc.get('status')}** "
-                      f"({len(flagged)} benchmark(s) beyond noise)")
+    R.headline.append(f"advisory wall-time comparison with the stored baseline: "
+                      f"**{cmp_doc.get('status')}** ({len(flagged)} benchmark(s) beyond noise; "
+                      f"not a gate on this machine)")
 
 
 # --- main ----------------------------------------------------------------------------------
@@ -1581,7 +1615,7 @@ def main():
     section_fresh_targets(R, os.path.join(bench, "fresh-targets"))
     section_enumerate(R, os.path.join(reports, "enumerate"))
     section_verify(R, os.path.join(reports, "verify"), machine)
-    section_compare(R, cmp_doc)
+    section_compare(R, cmp_doc, os.path.join(bench, "gate"))
     section_experiments(R, os.path.join(reports, "experiments"))
     body = R.lines
     R.lines = []
