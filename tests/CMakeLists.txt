@@ -39,6 +39,13 @@ foreach(cli_test IN LISTS CONSTELLATION_CLI_TESTS)
   include(${cli_test})
 endforeach()
 
+# reports/REPORT.md is scripts/report.py's output on the committed data: regenerated from a copy
+# and compared byte for byte (a broken script or a stale report fails).
+add_test(NAME scripts:report:reproduces
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_check.py
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(scripts:report:reproduces PROPERTIES LABELS unit TIMEOUT 600)
+
 # Short fuzz runs over the seed corpora (fuzz/README.md), in the slow tier, when a fuzz build
 # (the `fuzz` preset, clang) exists beside this one: 30 s per target, a finding fails the test.
 set(CONSTELLATION_FUZZ_BUILD_DIR ${PROJECT_SOURCE_DIR}/build/fuzz CACHE PATH
