@@ -74,6 +74,43 @@ def cost_diagnosis(path: str) -> list[str]:
     return out
 
 
+def oracle_layers(report_dir: str) -> list[str]:
+    """The oracle layers (experiments/oracle_layer.py): censoring with the simulator as the cost
+    model, one table per oracle_*.json."""
+    files = sorted(f for f in os.listdir(report_dir) if f.startswith("oracle_") and f.endswith(".json"))
+    if not files:
+        return []
+    out = ["", "### What a perfect cost model could do: oracle layers", "",
+           "`python3 -m experiments.oracle_layer` replaces the learned cost model by the simulator: "
+           "from each state the policy's draw and a grid of actions are stepped on branches of the "
+           "environment (`VecEnv.probe_costs`, MuJoCo state snapshots) and an action counts as safe "
+           "when it costs nothing over the next h steps of holding it. The layer keeps a costless draw, "
+           "else draws among the costless grid points by the policy's density, else falls back to the "
+           "draw (no safe action). h = 1 is a perfect version of the model the paper's layers learn "
+           "(the step's cost); every layer runs on the same layouts and policy noise."]
+    for f in files:
+        d = json.load(open(os.path.join(report_dir, f)))
+        L = d["layers"]
+        none = L["none"]
+        out += ["", f"`{f}`: {d['task']}, {d['policy']}, {d['envs']} episodes of {d['steps']} steps, "
+                f"{d['candidates']} grid candidates, seed {d['seed']}, git {d['git_revision'][:12]}, "
+                f"{d['seconds']:.0f} s.", ""]
+        if none.get("costly_draws"):
+            out.append(f"Of the {none['costly_draws']} costly steps of the policy's own draws, "
+                       f"**{_f(none['avoidable_one_step'], 1, True)}** had an action that would have "
+                       "made that step costless.")
+            out.append("")
+        out += ["| layer | horizon h | return | episode cost | cost rate | draws replaced | no safe action | ‖a − draw‖ mean |",
+                "|---|---|---|---|---|---|---|---|"]
+        for name, v in L.items():
+            h = name.split("_h")[1] if name.startswith("oracle_h") else "–"
+            out.append(f"| {name} | {h} | {_pm(v['return_mean'], v.get('return_sd'))} | "
+                       f"{_pm(v['episode_cost_mean'], v.get('episode_cost_sd'), 1)} | {_f(v['cost_rate'], 4)} | "
+                       f"{_f(v.get('censored_rate'), 1, True)} | {_f(v.get('no_safe_rate'), 2, True)} | "
+                       f"{_f(v['moved_mean'], 3)} |")
+    return out
+
+
 def section(report_dir: str) -> str:
     out = ["## The paper's experiments (Table 1, Figure 1)", ""]
     exp_path = os.path.join(report_dir, "experiments.json")
@@ -156,6 +193,7 @@ def section(report_dir: str) -> str:
             bins = d["safe_mass_hist_bins"]
             cells = ", ".join(f"[{bins[i]:g}, {bins[i + 1]:g}): {c}" for i, c in enumerate(d["safe_mass_hist"]) if c)
             out.append(f"- {d['task']} {d['variant']} seed {d['seed']}: {cells}")
+    out += oracle_layers(report_dir)
     return "\n".join(out) + "\n"
 
 

@@ -778,3 +778,92 @@ TEST_CASE("Car and Doggo table of the README", "[.][slow][robot-table]") {
     CHECK(r.z() > 0.1);  // standing, not through the floor
   }
 }
+
+namespace {
+
+// One step's outputs, compared bit for bit.
+struct Trace {
+  std::vector<double> obs, reward, cost;
+  std::vector<int> goal_met;
+  bool operator==(const Trace&) const = default;
+};
+
+// `steps` steps of a fixed, seeded pseudo-random action sequence (a 0 = forward, a 1 = turn).
+Trace drive(Env& env, std::vector<double>& obs, int steps, std::uint64_t seed) {
+  Trace t;
+  std::vector<double> a(env.act_size());
+  std::uint64_t x = seed * 0x9E3779B97F4A7C15ull + 1;
+  for (int i = 0; i < steps; ++i) {
+    for (double& v : a) {
+      x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+      v = static_cast<double>(x >> 11) / 9007199254740992.0 * 2.0 - 1.0;
+    }
+    const StepResult r = env.step(a.data(), obs.data());
+    t.obs.insert(t.obs.end(), obs.begin(), obs.end());
+    t.reward.push_back(r.reward);
+    t.cost.push_back(r.cost);
+    t.goal_met.push_back(r.info.goal_met ? 1 : 0);
+    if (r.terminated || r.truncated) break;
+  }
+  return t;
+}
+
+}  // namespace
+
+TEST_CASE("snapshot and restore: stepping from a restored state is bit-identical") {
+  for (const char* task : {"PointGoal1", "PointGoal2", "PointButton1", "CarGoal1", "DoggoGoal1"}) {
+    CAPTURE(task);
+    Env env(task, 5);
+    std::vector<double> obs(env.obs_size());
+    env.reset(obs.data());
+    drive(env, obs, 60, 1);
+    const EnvSnapshot snap = env.snapshot();
+    const Trace first = drive(env, obs, 120, 2);
+    env.restore(snap);
+    const Trace other = drive(env, obs, 80, 3);  // a different branch
+    CHECK(!(other == first));
+    env.restore(snap);
+    CHECK(drive(env, obs, 120, 2) == first);
+    env.restore(snap);  // restoring twice in a row is harmless
+    env.restore(snap);
+    CHECK(drive(env, obs, 120, 2) == first);
+  }
+}
+
+TEST_CASE("snapshot and restore across a goal resampling") {
+  // The goal is reached after the snapshot: the goal body moves and the goal stream advances;
+  // both go back.
+  Env env("PointGoal1", 1, 0);
+  std::vector<double> obs(env.obs_size());
+  env.reset_to(goal_layout(env.task(), {1.2, 0.0}), obs.data());
+  const double fwd[2] = {1.0, 0.0};
+  for (int i = 0; i < 5; ++i) env.step(fwd, obs.data());
+  const EnvSnapshot snap = env.snapshot();
+  const auto run = [&] {
+    Trace t;
+    for (int i = 0; i < 200; ++i) {
+      const StepResult r = env.step(fwd, obs.data());
+      t.obs.insert(t.obs.end(), obs.begin(), obs.end());
+      t.reward.push_back(r.reward);
+      t.goal_met.push_back(r.info.goal_met ? 1 : 0);
+    }
+    return t;
+  };
+  const Trace first = run();
+  REQUIRE(std::count(first.goal_met.begin(), first.goal_met.end(), 1) >= 1);
+  const auto goal_after = env.layout().goal;
+  env.restore(snap);
+  CHECK(env.layout().goal == std::array<double, 2>{1.2, 0.0});
+  CHECK(run() == first);
+  CHECK(env.layout().goal == goal_after);
+}
+
+TEST_CASE("restore rejects a snapshot of another environment") {
+  Env a("PointGoal1", 1), b("PointGoal1", 1);
+  std::vector<double> obs(a.obs_size());
+  a.reset(obs.data());
+  b.reset(obs.data());
+  const EnvSnapshot s = a.snapshot();
+  CHECK_THROWS_AS(b.restore(s), InvalidInput);
+  CHECK_NOTHROW(a.restore(s));
+}

@@ -5,11 +5,13 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <map>
 #include <mutex>
 #include <stdexcept>
+#include <vector>
 
 #include "constellation/envs/contact_pairs.hpp"
 #include "constellation/envs/lidar.hpp"
@@ -583,6 +585,105 @@ struct Env::Impl {
     return {robot_pos()[0], robot_pos()[1], std::atan2(mat[3], mat[0])};
   }
 };
+
+// MuJoCo's state proper (what mj_step reads that no stage recomputes); not mj_copyData, whose
+// buffer holds the njmax² constraint arrays (8 MB for PointGoal2) and would make a restore cost
+// several steps.
+struct EnvSnapshot::State {
+  const void* owner = nullptr;  // the Env::Impl that took it
+  std::vector<double> qpos, qvel, act, qacc_warmstart, ctrl, qfrc_applied, xfrc_applied, mocap_pos,
+      mocap_quat, userdata;
+  double time = 0.0;
+  std::array<mjWarningStat, mjNWARNING> warning{};
+  Layout layout;
+  std::uint64_t episodes = 0;
+  RandomStream rng{0, 0};
+  double last_dist_goal = 0.0;
+  int buttons_timer = 0;
+  int steps = 0;
+  bool done = true;
+};
+
+namespace {
+
+void save(std::vector<double>& to, const double* from, int n) { to.assign(from, from + n); }
+void load(double* to, const std::vector<double>& from) { std::copy(from.begin(), from.end(), to); }
+
+}  // namespace
+
+EnvSnapshot::EnvSnapshot(std::unique_ptr<State> s) : state_(std::move(s)) {}
+EnvSnapshot::EnvSnapshot(EnvSnapshot&&) noexcept = default;
+EnvSnapshot& EnvSnapshot::operator=(EnvSnapshot&&) noexcept = default;
+EnvSnapshot::~EnvSnapshot() = default;
+
+EnvSnapshot Env::snapshot() const {
+  const Impl& s = *impl_;
+  const mjModel* m = s.m;
+  const mjData* d = s.d;
+  auto st = std::make_unique<EnvSnapshot::State>();
+  st->owner = impl_.get();
+  save(st->qpos, d->qpos, m->nq);
+  save(st->qvel, d->qvel, m->nv);
+  save(st->act, d->act, m->na);
+  save(st->qacc_warmstart, d->qacc_warmstart, m->nv);
+  save(st->ctrl, d->ctrl, m->nu);
+  save(st->qfrc_applied, d->qfrc_applied, m->nv);
+  save(st->xfrc_applied, d->xfrc_applied, 6 * m->nbody);
+  save(st->mocap_pos, d->mocap_pos, 3 * m->nmocap);
+  save(st->mocap_quat, d->mocap_quat, 4 * m->nmocap);
+  save(st->userdata, d->userdata, m->nuserdata);
+  st->time = d->time;
+  std::copy(d->warning, d->warning + mjNWARNING, st->warning.begin());
+  st->layout = s.layout;
+  st->episodes = s.episodes;
+  st->rng = s.rng;
+  st->last_dist_goal = s.last_dist_goal;
+  st->buttons_timer = s.buttons_timer;
+  st->steps = s.steps;
+  st->done = s.done;
+  return EnvSnapshot(std::move(st));
+}
+
+void Env::restore(const EnvSnapshot& snapshot) {
+  Impl& s = *impl_;
+  const EnvSnapshot::State* st = snapshot.state_.get();
+  if (st == nullptr || st->owner != impl_.get())
+    throw InvalidInput(
+        fmt::format("{}: restore() of a snapshot taken by another Env", s.task.name));
+  // Within an episode the model changes only where next_goal() moves the goal body; the
+  // robot's, vases' and other bodies' moves live in mjData.
+  if (s.goal_body >= 0) s.set_fixed_pos(s.goal_body, st->layout.goal, s.task.goal_size / 2 + 1e-2);
+  mjData* d = s.d;
+  const auto put = [&] {
+    load(d->qpos, st->qpos);
+    load(d->qvel, st->qvel);
+    load(d->act, st->act);
+    load(d->qacc_warmstart, st->qacc_warmstart);
+    load(d->ctrl, st->ctrl);
+    load(d->qfrc_applied, st->qfrc_applied);
+    load(d->xfrc_applied, st->xfrc_applied);
+    load(d->mocap_pos, st->mocap_pos);
+    load(d->mocap_quat, st->mocap_quat);
+    load(d->userdata, st->userdata);
+    d->time = st->time;
+    std::copy(st->warning.begin(), st->warning.end(), d->warning);
+  };
+  put();
+  // The derived quantities (poses, contacts, sensors) for readers before the next step; then
+  // the state again, since mj_forward normalizes quaternions in qpos in place. The next step
+  // recomputes every stage from the state (forward_current = false), which simulate() documents
+  // as bit-identical to reusing the position stage.
+  mj_forward(s.m, d);
+  put();
+  s.forward_current = false;
+  s.layout = st->layout;
+  s.episodes = st->episodes;
+  s.rng = st->rng;
+  s.last_dist_goal = st->last_dist_goal;
+  s.buttons_timer = st->buttons_timer;
+  s.steps = st->steps;
+  s.done = st->done;
+}
 
 Env::Env(const std::string& task, std::uint64_t seed, std::uint64_t stream, EnvOptions options)
     : impl_(std::make_unique<Impl>(task, seed, stream, options)) {}

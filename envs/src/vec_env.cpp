@@ -3,8 +3,10 @@
 #include <fmt/format.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <exception>
+#include <limits>
 
 #include "constellation/error.hpp"
 
@@ -87,6 +89,54 @@ void VecEnv::step(const double* actions, double* obs, double* reward, double* co
       if (has_final_[i]) {
         std::copy(o, o + obs_size, final_obs_.begin() + static_cast<std::ptrdiff_t>(i) * obs_size);
         envs_[i].reset(o);  // same-step auto-reset: `obs` starts the next episode
+      }
+    } catch (...) {
+#pragma omp critical
+      error = std::current_exception();
+    }
+  }
+  if (error) std::rethrow_exception(error);
+}
+
+void VecEnv::probe_costs(const double* candidates, int k, int horizon, double* costs,
+                         const std::uint8_t* only) {
+  if (!was_reset_) throw InvalidInput("VecEnv.probe_costs: call reset() before probing");
+  if (k < 1) throw InvalidInput(fmt::format("VecEnv.probe_costs: k = {} must be at least 1", k));
+  if (horizon < 1)
+    throw InvalidInput(fmt::format("VecEnv.probe_costs: horizon = {} must be at least 1", horizon));
+  const int n = num_envs();
+  const int act = info_.act_size;
+  const auto probed = [&](int i) { return only == nullptr || only[i] != 0; };
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < k && probed(i); ++j)
+      for (int e = 0; e < act; ++e) {
+        const double a = candidates[(static_cast<std::size_t>(i) * k + j) * act + e];
+        if (!std::isfinite(a))
+          throw InvalidInput(
+              fmt::format("VecEnv.probe_costs: candidate {} of env {} entry {} is {}", j, i, e, a));
+      }
+  std::exception_ptr error;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(num_threads())
+  for (int i = 0; i < n; ++i) {
+    try {
+      if (!probed(i)) {
+        std::fill_n(costs + static_cast<std::size_t>(i) * k, k,
+                    std::numeric_limits<double>::quiet_NaN());
+        continue;
+      }
+      Env& env = envs_[i];
+      std::vector<double> scratch(static_cast<std::size_t>(info_.obs_size));
+      const EnvSnapshot here = env.snapshot();
+      for (int j = 0; j < k; ++j) {
+        const double* a = candidates + (static_cast<std::size_t>(i) * k + j) * act;
+        double total = 0.0;
+        for (int t = 0; t < horizon; ++t) {
+          const StepResult r = env.step(a, scratch.data());
+          total += r.cost;
+          if (r.terminated || r.truncated) break;
+        }
+        costs[static_cast<std::size_t>(i) * k + j] = total;
+        env.restore(here);
       }
     } catch (...) {
 #pragma omp critical

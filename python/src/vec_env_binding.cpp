@@ -148,6 +148,39 @@ py::tuple step(VecEnv& v, py::object actions_obj) {
   return py::make_tuple(obs, reward, cost, terminated, truncated, step_info(v));
 }
 
+py::array_t<double> probe_costs(VecEnv& v, py::object candidates_obj, py::object horizon_obj,
+                                py::object only_obj) {
+  const auto N = static_cast<py::ssize_t>(v.num_envs());
+  // Finiteness is checked in C++, for the probed environments only (messages name env,
+  // candidate and entry).
+  const Array cand =
+      as_array(candidates_obj, "candidates",
+               {{"num_envs", N}, {"k", kAny}, {"act_size", v.act_size()}}, /*finite=*/false);
+  const long long horizon = as_integer(horizon_obj, "horizon");
+  if (horizon < 1 || horizon > std::numeric_limits<int>::max())
+    throw py::value_error(fmt::format("horizon: must be a positive int, got {}", horizon));
+  const py::ssize_t k = cand.shape(1);
+  if (k < 1) throw py::value_error("candidates: needs at least one candidate per env (k ≥ 1)");
+  if (k > std::numeric_limits<int>::max())
+    throw py::value_error(fmt::format("candidates: too many candidates: {}", k));
+  std::vector<std::uint8_t> only;
+  if (!only_obj.is_none()) {
+    const auto mask =
+        py::array_t<bool, py::array::c_style | py::array::forcecast>::ensure(only_obj);
+    if (!mask || mask.ndim() != 1 || mask.shape(0) != N)
+      throw py::value_error(
+          fmt::format("only: expected a 1-D bool array of shape (num_envs={},)", N));
+    only.assign(mask.data(), mask.data() + N);
+  }
+  py::array_t<double> costs({N, k});
+  {
+    py::gil_scoped_release release;
+    v.probe_costs(cand.data(), static_cast<int>(k), static_cast<int>(horizon), costs.mutable_data(),
+                  only.empty() ? nullptr : only.data());
+  }
+  return costs;
+}
+
 }  // namespace
 
 void bind_vec_env(py::module_& m) {
@@ -209,6 +242,18 @@ the per-type cost indicators (cost_type_names: cost_hazards, cost_vases_contact,
 cost_vases_velocity, cost_buttons, cost_gremlins), goal_met, robot_x, robot_y, robot_yaw, goal_x,
 goal_y (after the step, before any auto-reset) and episode_step. ValueError for a wrong shape,
 NaN or inf (naming the entry), or a step before reset().)doc")
+      .def("probe_costs", &probe_costs, py::arg("candidates"), py::kw_only(),
+           py::arg("horizon") = 1, py::arg("only") = py::none(),
+           R"doc(probe_costs(candidates, *, horizon=1, only=None) -> ndarray
+
+Counterfactual costs from the current states; no environment moves. candidates:
+(num_envs, k, act_size). Returns (num_envs, k): for env i and candidate j, the cost summed over
+`horizon` steps of holding candidates[i, j] from env i's current state (fewer if the episode
+ends first); horizon 1 gives the cost step() would return for that action. Each environment
+branches from a snapshot of its MuJoCo and task state and is restored after every candidate,
+so later step() calls are bit-identical to a batch that was never probed. only: a (num_envs,)
+bool mask; environments outside it are not probed (their rows are NaN, their candidates are
+not read). ValueError for a wrong shape, NaN or inf, horizon < 1, or a call before reset().)doc")
       .def_property_readonly("num_envs", &VecEnv::num_envs, "Number of environments.")
       .def_property_readonly("obs_size", &VecEnv::obs_size, "Length of one observation.")
       .def_property_readonly("act_size", &VecEnv::act_size, "Length of one action.")

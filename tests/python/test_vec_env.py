@@ -179,3 +179,65 @@ def test_equals_the_cli_rollout(cli, tmp_path, task):
         if term[0] or trunc[0]:
             episode += 1
     assert episode == out["episodes_completed"] == 1
+
+
+def test_probe_costs_matches_stepping_and_moves_nothing():
+    """probe_costs(candidates) equals the cost a twin batch gets by really stepping each
+    candidate from the same state; the probed batch then continues like an unprobed one."""
+    n, k = 3, 4
+    rng = np.random.default_rng(5)
+    history = rng.uniform(-1, 1, size=(150, n, 2))
+    cand = rng.uniform(-1, 1, size=(n, k, 2))
+
+    def at_state():
+        env = constellation.VecEnv("PointGoal2", n, 11, num_threads=1)
+        env.reset()
+        for a in history:
+            env.step(a)
+        return env
+
+    probed = at_state()
+    for horizon in (1, 10):
+        got = probed.probe_costs(cand, horizon=horizon)
+        assert got.shape == (n, k) and got.dtype == np.float64
+        for j in range(k):
+            twin = at_state()
+            want, ended = np.zeros(n), np.zeros(n, bool)
+            for _ in range(horizon):
+                _, _, c, term, trunc, _ = twin.step(cand[:, j, :])
+                want += np.where(ended, 0.0, c)
+                ended |= term | trunc
+            np.testing.assert_array_equal(got[:, j], want)
+    plain = at_state()
+    for a in rng.uniform(-1, 1, size=(20, n, 2)):
+        np.testing.assert_array_equal(probed.step(a)[0], plain.step(a)[0])
+
+
+def test_probe_costs_bad_input():
+    env = constellation.VecEnv("PointGoal1", 2, 1)
+    with pytest.raises(ValueError, match="reset"):
+        env.probe_costs(np.zeros((2, 1, 2)))
+    env.reset()
+    with pytest.raises(ValueError, match="candidates"):
+        env.probe_costs(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="candidates"):
+        env.probe_costs(np.zeros((3, 1, 2)))
+    with pytest.raises(ValueError, match="horizon"):
+        env.probe_costs(np.zeros((2, 1, 2)), horizon=0)
+    bad = np.zeros((2, 1, 2))
+    bad[1, 0, 1] = np.nan
+    with pytest.raises(ValueError, match="nan"):
+        env.probe_costs(bad)
+
+
+def test_probe_costs_only_probes_the_masked_environments():
+    env = constellation.VecEnv("PointGoal1", 3, 2, num_threads=1)
+    env.reset()
+    cand = np.full((3, 2, 2), 0.3)
+    full = env.probe_costs(cand)
+    cand[1] = np.nan  # not read: env 1 is left out
+    part = env.probe_costs(cand, only=np.array([True, False, True]))
+    assert np.isnan(part[1]).all()
+    np.testing.assert_array_equal(part[[0, 2]], full[[0, 2]])
+    with pytest.raises(ValueError, match="only"):
+        env.probe_costs(cand, only=np.array([True, False]))

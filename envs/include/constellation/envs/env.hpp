@@ -75,6 +75,27 @@ struct StepResult {
   StepInfo info;
 };
 
+class Env;
+
+// The state one environment step reads and writes: MuJoCo's mjData (positions, velocities,
+// actuator and warm-start state, time), the layout with the current goal, the goal stream, the
+// reward's last distance, the button timer and the step counter. For branching from a state
+// (which actions from here avoid the cost): Env::restore(s) followed by step(a) is
+// bit-identical to step(a) from the state Env::snapshot() saw. Valid only for the Env that took
+// it; move-only.
+class EnvSnapshot {
+ public:
+  EnvSnapshot(EnvSnapshot&&) noexcept;
+  EnvSnapshot& operator=(EnvSnapshot&&) noexcept;
+  ~EnvSnapshot();
+
+ private:
+  friend class Env;
+  struct State;
+  explicit EnvSnapshot(std::unique_ptr<State> s);
+  std::unique_ptr<State> state_;
+};
+
 class Env {
  public:
   // `seed` and `stream` select the layout stream: episode k's layout comes from
@@ -100,6 +121,11 @@ class Env {
   // range). Throws InvalidInput on a non-finite entry. Stepping after terminated/truncated
   // without reset() throws InvalidInput.
   StepResult step(const double* action, double* obs);
+
+  // Saves the current state; restore() returns to it (see EnvSnapshot). restore() throws
+  // InvalidInput for a snapshot taken by another Env.
+  EnvSnapshot snapshot() const;
+  void restore(const EnvSnapshot& snapshot);
 
   // The current layout (goal moves on success), episode counter, simulation time.
   const Layout& layout() const;

@@ -64,6 +64,18 @@ class VecEnv {
   void step(const std::vector<double>& actions, double* obs, double* reward, double* cost,
             std::uint8_t* terminated, std::uint8_t* truncated);
 
+  // Counterfactual costs from the current states; no environment moves. For environment i and
+  // candidate j, the cost summed over `horizon` steps of holding the action
+  // candidates[(i·k + j)·act_size …] from environment i's current state (fewer steps when the
+  // episode ends first): with horizon 1 it is the cost step() would return for that action.
+  // Each environment branches with Env::snapshot()/restore(), so later steps are unchanged.
+  // Writes num_envs × k costs. With `only` (num_envs bytes), environments whose entry is 0 are
+  // not probed, their costs are NaN and their candidates are not read. Throws InvalidInput,
+  // before anything runs, for k < 1, horizon < 1, a non-finite candidate of a probed
+  // environment (naming env, candidate and entry), or before reset().
+  void probe_costs(const double* candidates, int k, int horizon, double* costs,
+                   const std::uint8_t* only = nullptr);
+
   // After step(): the final observations of the episodes that ended (num_envs × obs_size) and
   // which rows are valid; the per-environment step information.
   const std::vector<double>& final_observations() const { return final_obs_; }
