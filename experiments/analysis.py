@@ -55,9 +55,12 @@ def variant(shard: dict) -> str:
     r, ly = shard["config"]["run"], shard["config"]["layer"]
     if r["algo"] == "ppo_lag":
         return "ppo_lag"
+    h = shard["config"]["cost_model"].get("label_horizon", 1)
+    suffix = f"-h{h}" if h != 1 else ""
     if r["layer"] == "nonlinear":
-        return f"nonlinear-{ly['logprob']}" + ("-leastcost" if ly.get("no_safe", "policy") != "policy" else "")
-    return r["layer"]
+        return (f"nonlinear-{ly['logprob']}" + ("-leastcost" if ly.get("no_safe", "policy") != "policy" else "")
+                + suffix)
+    return r["layer"] + suffix
 
 
 def robot(task: str) -> str:
@@ -197,7 +200,8 @@ def plot_figure1(rows: list[dict], path: str) -> None:
         return
     fig, axes = plt.subplots(len(tasks), 3, figsize=(13, 3.3 * len(tasks)), squeeze=False)
     colours = {"none": "C0", "linear": "C3", "nonlinear-gaussian": "C2", "nonlinear-censored": "C4",
-               "nonlinear-gaussian-leastcost": "C5",
+               "nonlinear-gaussian-leastcost": "C5", "nonlinear-gaussian-h10": "C6",
+               "nonlinear-gaussian-h5": "C7", "nonlinear-gaussian-h20": "C8",
                "ppo_lag": "C1"}
     for i, task in enumerate(tasks):
         for j, (key, label) in enumerate((("ep_return", "episodic return"),

@@ -47,7 +47,8 @@ def spec_config(spec: dict, config: str | None, extra: dict | None = None) -> di
 
 def cmd_run(a) -> int:
     spec = {"task": a.task, "layer": a.layer, "algo": a.algo, "logprob": a.logprob,
-            "seed": a.seed, "epochs": a.epochs, "no_safe": a.no_safe}
+            "seed": a.seed, "epochs": a.epochs, "no_safe": a.no_safe,
+            "label_horizon": a.label_horizon}
     extra = {}
     if a.envs:
         extra["run"] = {"num_envs": a.envs}
@@ -105,7 +106,8 @@ def cmd_all(a) -> int:
             cmd = [sys.executable, "-m", "experiments.cli", "run", "--task", spec["task"],
                    "--layer", spec["layer"], "--algo", spec["algo"], "--logprob", spec["logprob"],
                    "--seed", str(spec["seed"]), "--epochs", str(spec["epochs"]), "--shard-dir", d,
-                   "--no-safe", spec.get("no_safe", "policy")]
+                   "--no-safe", spec.get("no_safe", "policy"),
+                   "--label-horizon", str(spec.get("label_horizon", 1))]
             if a.config:
                 cmd += ["--config", a.config]
             log = open(os.path.join(d, "log.txt"), "a")
@@ -183,6 +185,8 @@ def main(argv=None) -> int:
     r.add_argument("--logprob", default="gaussian", choices=["gaussian", "censored"])
     r.add_argument("--no-safe", default="policy", choices=["policy", "least_cost"],
                    help="nonlinear layer, root proven dead: execute the policy's draw or the least-cost candidate")
+    r.add_argument("--label-horizon", type=int, default=1,
+                   help="cost label of a step: a cost within this many steps (1: the step's own, the paper's)")
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--epochs", type=int, default=DEFAULT_EPOCHS)
     r.add_argument("--envs", type=int, default=0, help="environments (0: the config's)")

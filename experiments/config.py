@@ -42,6 +42,19 @@ def read_toml(path: str) -> dict:
         raise ValueError(f"{path}: invalid TOML: {e}") from None
 
 
+# Settings added after runs were made, with the value that reproduces those runs: a checkpoint
+# or result written before a setting existed reads as if it had been set to this value.
+BACKFILL = {("cost_model", "label_horizon"): 1}
+
+
+def backfill(cfg: dict) -> dict:
+    """`cfg` with every BACKFILL setting it lacks set to its old behaviour (a copy)."""
+    out = copy.deepcopy(cfg)
+    for (table, key), value in BACKFILL.items():
+        out.setdefault(table, {}).setdefault(key, value)
+    return out
+
+
 def load_config(path: str | None = None, overrides: dict | None = None) -> dict:
     cfg = read_toml(DEFAULT_CONFIG)
     if path is not None and os.path.abspath(path) != DEFAULT_CONFIG:
@@ -75,6 +88,8 @@ def validate(cfg: dict[str, Any], where: str) -> None:
     _check(all(h >= 1 for h in p["hidden"]) and all(h >= 1 for h in cm["hidden"]), where,
            "hidden sizes must be >= 1")
     _check(cm["loss"] == "balanced_mse", where, "cost_model.loss: only 'balanced_mse' is implemented")
+    _check(isinstance(cm["label_horizon"], int) and cm["label_horizon"] >= 1, where,
+           f"cost_model.label_horizon must be an integer >= 1, got {cm['label_horizon']!r}")
     _check(cm["steps_per_update"] >= 0 and cm["minibatch"] >= 2, where,
            "cost_model.steps_per_update >= 0, cost_model.minibatch >= 2")
     _check(lg["cost_limit"] >= 0 and lg["lambda_init"] >= 0, where,

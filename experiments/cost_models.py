@@ -116,6 +116,25 @@ def balanced_mse(pred: torch.Tensor, cost: torch.Tensor) -> torch.Tensor:
     return torch.stack(terms).mean()
 
 
+def horizon_labels(cost: np.ndarray, done: np.ndarray, h: int) -> np.ndarray:
+    """Time-major (T, N) costs and episode ends (done[t] = step t ended its episode) -> labels
+    y[t] = 1 when some step t..t+h-1 of the same episode costs. h = 1 gives the costs as they are.
+    Steps whose window runs past the rollout's end see only the steps present."""
+    cost, done = np.asarray(cost), np.asarray(done, bool)
+    if cost.shape != done.shape or cost.ndim != 2:
+        raise ValueError(f"horizon_labels: cost {cost.shape} and done {done.shape} must be equal (T, N)")
+    if h < 1:
+        raise ValueError(f"horizon_labels: h = {h} must be >= 1")
+    T, N = cost.shape
+    y = np.zeros((T, N))
+    next_cost = np.full(N, np.inf)  # index of the next costly step in the same episode
+    for t in range(T - 1, -1, -1):
+        next_cost[done[t]] = np.inf  # step t ends an episode: later costs belong to the next
+        next_cost[cost[t] > 0] = t
+        y[t] = (next_cost - t) < h
+    return y
+
+
 def rates(pred: torch.Tensor, cost: torch.Tensor, threshold: float) -> dict:
     """TPR = predicted costly among costly steps, TNR = predicted cost-free among cost-free
     steps (predicted costly: ĉ > C). NaN when a class is absent."""

@@ -30,7 +30,8 @@ import numpy as np
 import torch
 
 from . import SCHEMA_VERSION
-from .cost_models import CostModelTrainer, ReplayBuffer, make_model
+from .config import backfill
+from .cost_models import CostModelTrainer, ReplayBuffer, horizon_labels, make_model
 from .normalizer import RunningNormalizer
 from .ppo import Batch, PPOAgent, gae
 from .safety_layers import (SOURCE_NAMES, SRC_CENSORED, SRC_NO_SAFE, SRC_PROJECTED,
@@ -66,6 +67,9 @@ def run_id(cfg: dict) -> str:
     lp = "" if r["layer"] != "nonlinear" else f"-{cfg['layer']['logprob']}"
     if r["layer"] == "nonlinear" and cfg["layer"].get("no_safe", "policy") != "policy":
         lp += "-leastcost"
+    h = cfg["cost_model"].get("label_horizon", 1)
+    if h != 1:
+        lp += f"-h{h}"
     return f"{r['task']}-{r['algo']}-{r['layer']}{lp}-s{r['seed']}"
 
 
@@ -176,7 +180,7 @@ class Trainer:
         if not os.path.exists(p):
             return False
         d = torch.load(p)
-        if d["cfg"] != self.cfg:
+        if backfill(d["cfg"]) != self.cfg:
             raise ValueError(f"{p}: the checkpoint was written with another configuration; "
                              "use another shard directory or delete it")
         self.load_state_dict(d)
@@ -234,7 +238,8 @@ class Trainer:
         m.update(roll["stats"])
         m.update(diag)
         # Table 1: every model, trained on epochs < e only, scored on epoch e (held-out, later)
-        obs_raw, act, cost = roll["raw_obs"], roll["act_box"], roll["cost"]
+        obs_raw, act = roll["raw_obs"], roll["act_box"]
+        cost = roll["label"]  # the step's cost, or a cost within label_horizon steps
         for k, tr in self.models.items():
             ev = tr.evaluate(obs_raw, act, cost, cfg["cost_model"]["threshold"]) if tr.updates else None
             for key in ("tpr", "tnr", "loss", "n_pos", "n_neg"):
@@ -355,7 +360,10 @@ class Trainer:
                  "epoch_cost_rate": float(cost_all.mean()), "cost_rate": self.cum_cost / self.cum_steps,
                  "reward_sum": float(S("rew").sum())}
         roll = {"batch": batch, "stats": stats, "raw_obs": S("raw").reshape(T * N, -1),
-                "act_box": S("actbox").reshape(T * N, A), "cost": cost_all.reshape(-1)}
+                "act_box": S("actbox").reshape(T * N, A), "cost": cost_all.reshape(-1),
+                "label": torch.from_numpy(horizon_labels(
+                    cost_all.numpy(), S("done").numpy() > 0.5,
+                    int(self.cfg["cost_model"]["label_horizon"]))).float().reshape(-1)}
         return roll, self._diag_summary(diag, active, T * N)
 
     def _norm_only(self, x: np.ndarray) -> torch.Tensor:

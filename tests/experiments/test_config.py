@@ -23,3 +23,19 @@ def test_unknown_and_bad_settings_are_named(tmp_path):
         load_config(str(p))
     with pytest.raises(ValueError, match="not found"):
         load_config(str(tmp_path / "missing.toml"))
+
+
+def test_label_horizon_is_validated_and_backfilled():
+    from experiments.config import backfill
+    from experiments.runner import run_id
+    cfg = load_config()
+    assert cfg["cost_model"]["label_horizon"] == 1
+    for bad in (0, -2, 1.5):
+        with pytest.raises(ValueError, match="label_horizon"):
+            load_config(overrides={"cost_model": {"label_horizon": bad}})
+    old = {k: dict(v) for k, v in cfg.items()}
+    del old["cost_model"]["label_horizon"]  # a checkpoint written before the setting existed
+    assert backfill(old) == cfg and "label_horizon" not in old["cost_model"]
+    h10 = load_config(overrides={"run": {"layer": "nonlinear"}, "cost_model": {"label_horizon": 10}})
+    assert run_id(h10).endswith("-gaussian-h10-s0")
+    assert "-h" not in run_id(load_config(overrides={"run": {"layer": "nonlinear"}}))

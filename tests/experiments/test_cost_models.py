@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from experiments.cost_models import (CostModelTrainer, LinearCostModel, NonlinearCostModel,
-                                     ReplayBuffer, balanced_mse, rates)
+                                     ReplayBuffer, balanced_mse, horizon_labels, rates)
 
 
 def fixed_dataset(n=4000, seed=0):
@@ -86,3 +86,36 @@ def test_replay_buffer_keeps_the_most_recent():
     other = ReplayBuffer(1, 1, 5)
     other.load_state_dict(buf.state_dict())
     assert torch.equal(other.view()[0], o)
+
+
+def test_horizon_labels_by_hand():
+    # two environments, time-major; env 1's episode ends at t = 2
+    cost = np.array([[0, 0], [0, 0], [0, 0], [1, 1], [0, 0], [0, 1]], float)
+    done = np.zeros_like(cost, bool)
+    done[2, 1] = True
+    np.testing.assert_array_equal(horizon_labels(cost, done, 1), cost)
+    y = horizon_labels(cost, done, 3)
+    # env 0: the cost at t = 3 labels t = 1, 2, 3; env 1: t = 0..2 are another episode
+    np.testing.assert_array_equal(y[:, 0], [0, 1, 1, 1, 0, 0])
+    np.testing.assert_array_equal(y[:, 1], [0, 0, 0, 1, 1, 1])
+    with pytest.raises(ValueError, match="h = 0"):
+        horizon_labels(cost, done, 0)
+    with pytest.raises(ValueError, match="must be equal"):
+        horizon_labels(cost, done[:, :1], 2)
+
+
+def test_horizon_labels_against_a_direct_window():
+    rng = np.random.default_rng(4)
+    cost = (rng.uniform(size=(300, 5)) < 0.05).astype(float)
+    done = rng.uniform(size=(300, 5)) < 0.02
+    for h in (1, 2, 7, 40):
+        want = np.zeros_like(cost)
+        for i in range(5):
+            for t in range(300):
+                for u in range(t, min(300, t + h)):
+                    if cost[u, i] > 0:
+                        want[t, i] = 1
+                        break
+                    if done[u, i]:
+                        break
+        np.testing.assert_array_equal(horizon_labels(cost, done, h), want)

@@ -130,3 +130,31 @@ def test_ppo_improves_on_a_random_policy_on_pointgoal0(cx, tmp_path):
     print(f"PointGoal0: random {ret.mean():.3f}, PPO epoch 11 {last['ep_return']:.3f}, pooled SE "
           f"{se:.3f}, margin {(last['ep_return'] - ret.mean()) / se:.1f} SE")
     assert last["ep_return"] > ret.mean() + 3 * se, (last["ep_return"], ret.mean(), se)
+
+
+def test_label_horizon_trains_on_window_labels_and_resumes_old_checkpoints(cx, tmp_path):
+    from experiments.cost_models import horizon_labels
+    runs = {}
+    for h in (1, 25):
+        cfg = small_cfg("nonlinear", epochs=1, task="PointGoal2")
+        cfg["run"]["steps_per_env"] = 1000
+        cfg["cost_model"]["label_horizon"] = h
+        runs[h] = Trainer(cfg, str(tmp_path / f"h{h}"), cx)
+        # a fixture policy that drives on a wide curve, so that the epoch meets hazards
+        last = [m for m in runs[h].agent.actor.mu.modules() if isinstance(m, torch.nn.Linear)][-1]
+        with torch.no_grad():
+            last.bias.copy_(torch.tensor([1.0, 0.1]))
+        runs[h].run()
+    # the same seed and first epoch (the layer acts from the first model update on): the same
+    # trajectory, so the buffer of h = 25 holds the window labels of the costs h = 1 stored
+    c1 = runs[1].buffer.state_dict()["cost"].numpy().reshape(1000, 2)
+    ch = runs[25].buffer.state_dict()["cost"].numpy().reshape(1000, 2)
+    assert c1.sum() > 0  # the epoch met costs: the comparison is not all zeros
+    np.testing.assert_array_equal(ch, horizon_labels(c1, np.zeros_like(c1, bool), 25))
+    assert ch.sum() > c1.sum()
+    # a checkpoint written before label_horizon existed resumes under the default
+    path = tmp_path / "h1" / "checkpoint.pt"
+    ck = torch.load(path)
+    del ck["cfg"]["cost_model"]["label_horizon"]
+    torch.save(ck, path)
+    assert Trainer(runs[1].cfg, str(tmp_path / "h1"), cx).try_resume()
