@@ -168,7 +168,11 @@ def section(report_dir: str) -> str:
     out += ["", "### Figure 1: final figures", "",
             "![Figure 1](experiments/figure1.png)", "",
             "Return and episode cost: mean of the last 3 epochs' episodes; cost rate: cumulative "
-            "training cost / steps. References are 10M-step figures; compare only at equal steps.", "",
+            "training cost / steps. References are 10M-step figures; compare only at equal steps. "
+            "Variants: `nonlinear-gaussian` / `-censored` = the log-probability PPO uses (docs/design.md §8); "
+            "`-leastcost` = the least-cost candidate instead of the policy's draw when no action is "
+            "safe; `-hH` = the cost model trained on the label \"a cost within H steps\" "
+            "(`cost_model.label_horizon`, beyond the paper; the oracle layers below say why).", "",
             "| task | variant | seeds | env steps | return | episode cost | cost rate | Safety Gym PPO 10M (ret / cost / rate) | OmniSafe 10M (ret / cost) |",
             "|---|---|---|---|---|---|---|---|---|"]
     for r in ex["final_figures"]:
