@@ -38,6 +38,7 @@ import numpy as np
 import torch
 
 from . import SCHEMA_VERSION
+from .config import backfill
 from .runner import Trainer, derive_seed, git_revision, import_module
 
 
@@ -46,7 +47,7 @@ class CheckpointPolicy:
 
     def __init__(self, path: str, cx):
         d = torch.load(path)
-        self.cfg = d["cfg"]
+        self.cfg = backfill(d["cfg"])  # checkpoints older than some settings
         scratch = os.path.join(os.path.dirname(os.path.abspath(path)), ".oracle-scratch")
         self.trainer = Trainer(self.cfg, scratch, cx)
         self.trainer.load_state_dict(d)
