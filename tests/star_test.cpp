@@ -443,3 +443,105 @@ TEST_CASE("star: in-place fix_neuron / split_neuron make step_relu's children", 
     CHECK(mine.polytope().b() == child->polytope().b());
   }
 }
+
+TEST_CASE("star: fix_box_stable makes the fixes of one choose + step_relu per neuron",
+          "[star][property]") {
+  // The reference is the loop Constellation::expand_star ran before: the first open neuron of
+  // the layer whose box range has one sign (SplitStrategy::choose returns it first), through
+  // step_relu, until none is left or the layer advances. Random stars: a random path of
+  // splits from the root, on boxes of several widths (many, few or no box-stable neurons).
+  const auto oracle = make_linear_oracle("auto");
+  int compared = 0, fixed_total = 0;
+  for (const std::vector<int>& sizes :
+       {std::vector<int>{2, 16, 16, 1}, std::vector<int>{3, 12, 12, 1}, {2, 6, 1}}) {
+    for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+      const Network net = random_net(sizes, 100 + seed);
+      const int d = sizes.front();
+      RandomStream rng(seed, derive_stream(StreamPurpose::kCaseGeneration, 0xb0c5));
+      Star s = Star::root(net, cube(d, -0.2 * static_cast<double>(seed), 0.3 * seed))
+                   .advanced_to_split(net);
+      for (int step = 0; step < 12 && !s.is_leaf(net); ++step) {
+        // Reference: one neuron at a time.
+        Star ref = s;
+        int ref_fixed = 0;
+        const int layer = ref.layer();
+        while (!ref.is_leaf(net) && ref.layer() == layer) {
+          Eigen::VectorXd lo, hi;
+          ref.box_ranges(lo, hi);
+          int j = -1;
+          for (int k : ref.open_neurons())
+            if (lo[k] >= 0.0 || hi[k] <= 0.0) {
+              j = k;
+              break;
+            }
+          if (j < 0) break;
+          const StepReluResult r = step_relu(net, ref, j, *oracle);
+          if (r.lp_calls > 0) break;  // a rounding tie: fix_box_stable leaves it to step_relu
+          REQUIRE(r.sign_stable);
+          ref = r.active ? *r.active : *r.inactive;
+          ++ref_fixed;
+        }
+        Star mine = s;
+        const int fixed = mine.fix_box_stable(net, Tolerances{});
+        CHECK(fixed == ref_fixed);
+        CHECK(mine.pattern() == ref.pattern());
+        CHECK(mine.layer() == ref.layer());
+        CHECK(mine.map_matrix() == ref.map_matrix());  // bitwise
+        CHECK(mine.map_offset() == ref.map_offset());
+        CHECK(mine.polytope().num_rows() == ref.polytope().num_rows());
+        ++compared;
+        fixed_total += fixed;
+        // Move on: split a random open neuron of the reference (or stop at a leaf).
+        if (ref.is_leaf(net)) break;
+        const std::vector<int> open = ref.open_neurons();
+        const int j = open[static_cast<std::size_t>(rng.uniform() * open.size()) % open.size()];
+        const StepReluResult r = step_relu(net, ref, j, *oracle);
+        if (!r.active && !r.inactive) break;
+        const bool take_active = r.active && (!r.inactive || rng.uniform() < 0.5);
+        s = take_active ? *r.active : *r.inactive;
+      }
+    }
+  }
+  CHECK(compared > 100);
+  CHECK(fixed_total >= 20);  // the comparison did exercise batch fixes (32 when written)
+}
+
+TEST_CASE("star: relu_sides + in-place fix give step_relu's one child", "[star]") {
+  // The network of "sign-stable neurons give one child without a new row": on x + y ≥ 0 the
+  // LP proves n1 ≥ 0.5 and n3 ≤ −0.5; n2 is settled by the box, n4 is the sliver case.
+  DenseLayer l0{Eigen::MatrixXd(5, 2), vec({0, 0.5, 3, -0.5, 0})};
+  l0.weights << 1, 1, 1, 1, 1, 0, -1, -1, 2, 2;
+  DenseLayer l1{Eigen::MatrixXd(1, 5), vec({0.1})};
+  l1.weights << 1, -1, 0.5, 2, 1;
+  const Network net({l0, l1});
+  for (const auto& name : linear_oracle_names()) {
+    CAPTURE(name);
+    const auto oracle = make_linear_oracle(name);
+    const Star s0 = Star::root(net, cube(2, -1, 1)).advanced_to_split(net);
+    const Star pos = *step_relu(net, s0, 0, *oracle).active;
+    int one_sided = 0, by_lp = 0;
+    for (int j : pos.open_neurons()) {
+      CAPTURE(j);
+      const ReluSides sides = relu_sides(pos, j, *oracle);
+      const StepReluResult r = step_relu(net, pos, j, *oracle);
+      CHECK(sides.lp_calls == r.lp_calls);
+      CHECK(sides.active == r.active.has_value());
+      CHECK(sides.inactive == r.inactive.has_value());
+      if (sides.active == sides.inactive) continue;
+      ++one_sided;
+      by_lp += sides.lp_calls > 0;
+      Star mine = pos;
+      mine.fix_neuron(j, sides.active);
+      mine.advance_to_split(net);
+      const Star& child = sides.active ? *r.active : *r.inactive;
+      CHECK(mine.pattern() == child.pattern());
+      CHECK(mine.layer() == child.layer());
+      CHECK(mine.map_matrix() == child.map_matrix());
+      CHECK(mine.map_offset() == child.map_offset());
+      CHECK(mine.polytope().A() == child.polytope().A());
+      CHECK(mine.polytope().b() == child.polytope().b());
+    }
+    CHECK(one_sided == 4);  // n1, n2, n3, n4
+    CHECK(by_lp >= 2);      // n1 and n3
+  }
+}

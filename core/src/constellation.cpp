@@ -6,6 +6,7 @@
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <queue>
 #include <utility>
 
@@ -366,7 +367,48 @@ ExpandResult Constellation::expand_star(NodeId id, SampleCounters& c) {
   const bool safe = node(id).status == NodeStatus::kSafe;
   const std::uint64_t split_key =
       derive_stream(StreamPurpose::kGeneric, options_.query_id, node(id).key);
+  // After neurons were fixed in place (one side only, P unchanged): a new layer's bounds, which
+  // may settle the node. Returns true when the node is settled.
+  const auto after_one_side = [&](int layer_before) {
+    nodes_[static_cast<std::size_t>(id)].region = s.polytope();
+    if (safe || s.layer() == layer_before || s.is_leaf(*net_)) return false;
+    // A new layer: the suffix is shorter and the bounds usually much tighter.
+    const OutputBounds ob = bounder_->bound(*net_, s);
+    ++c.bound_calls;
+    c.lp_calls += ob.lp_calls;
+    Node& n = nodes_[static_cast<std::size_t>(id)];
+    n.cost_lower = std::max(n.cost_lower, ob.lower[options_.output]);
+    n.cost_upper = std::min(n.cost_upper, ob.upper[options_.output]);
+    if (n.cost_upper <= limit_) {
+      n.status = NodeStatus::kSafe;
+      n.star = std::move(s);
+      return true;
+    }
+    if (n.cost_lower > limit_) {
+      n.status = NodeStatus::kUnsafe;
+      result.found_dead = true;
+      return true;
+    }
+    return false;
+  };
+  // The box ranges of the current layer's rows: P's box never changes in this loop and a fix
+  // zeroes only its own (no longer open) row, so they hold until the layer advances.
+  Eigen::VectorXd box_lower, box_upper;
+  int ranges_layer = std::numeric_limits<int>::min();
+  bool new_layer = true;
   while (true) {
+    if (new_layer && !s.is_leaf(*net_)) {
+      // The neurons whose sign the box settles, all at once: the same fixes, in the same
+      // order, as one choose + step_relu per neuron (Star::fix_box_stable). Later fixes in
+      // this layer leave the box ranges alone, so none becomes box-stable before the next.
+      const int layer_before = s.layer();
+      if (s.fix_box_stable(*net_, options_.tolerances) > 0) {
+        if (after_one_side(layer_before)) return result;
+        new_layer = s.layer() != layer_before;
+        continue;
+      }
+    }
+    new_layer = false;
     if (s.is_leaf(*net_)) {
       // Every remaining neuron was sign-stable: the node itself is a leaf.
       Node& n = nodes_[static_cast<std::size_t>(id)];
@@ -385,9 +427,26 @@ ExpandResult Constellation::expand_star(NodeId id, SampleCounters& c) {
                            .log_mass = node(id).mass.log_probability,
                            .seed = options_.seed,
                            .node_key = split_key,
-                           .mass_calls = &c.mass_calls};
+                           .mass_calls = &c.mass_calls,
+                           .box_lower = &box_lower,
+                           .box_upper = &box_upper};
+    if (ranges_layer != s.layer()) {
+      s.box_ranges(box_lower, box_upper);
+      ranges_layer = s.layer();
+    }
     const int j = strategy_->choose(ctx);
-    StepReluResult r = step_relu(*net_, s, j, *oracle_, options_.tolerances);
+    const ReluSides decided = relu_sides(s, j, *oracle_, options_.tolerances);
+    if (decided.active != decided.inactive) {
+      // One side only: neuron j is fixed in place, no branch (sign-stable, or the other side is
+      // a sliver without mass); step_relu's only child without copying the star.
+      const int layer_before = s.layer();
+      s.fix_neuron(j, decided.active);
+      s.advance_to_split(*net_);
+      if (after_one_side(layer_before)) return result;
+      new_layer = s.layer() != layer_before;
+      continue;
+    }
+    StepReluResult r = relu_children(*net_, s, j, decided);
     if (r.active && r.inactive) {
       // Two children: build them (references into nodes_ are re-fetched after each push).
       const int layer = s.layer();
@@ -429,35 +488,9 @@ ExpandResult Constellation::expand_star(NodeId id, SampleCounters& c) {
       n.split_neuron = j;
       return result;
     }
-    if (!r.active && !r.inactive) {
-      nodes_[static_cast<std::size_t>(id)].status = NodeStatus::kDead;  // the oracle found P empty
-      result.found_dead = true;
-      return result;
-    }
-    // One side only: neuron j is fixed in place, no branch (sign-stable, or the other side is a
-    // sliver without mass).
-    const int layer_before = s.layer();
-    s = r.active ? std::move(*r.active) : std::move(*r.inactive);
-    nodes_[static_cast<std::size_t>(id)].region = s.polytope();
-    if (!safe && s.layer() != layer_before && !s.is_leaf(*net_)) {
-      // A new layer: the suffix is shorter and the bounds usually much tighter.
-      const OutputBounds ob = bounder_->bound(*net_, s);
-      ++c.bound_calls;
-      c.lp_calls += ob.lp_calls;
-      Node& n = nodes_[static_cast<std::size_t>(id)];
-      n.cost_lower = std::max(n.cost_lower, ob.lower[options_.output]);
-      n.cost_upper = std::min(n.cost_upper, ob.upper[options_.output]);
-      if (n.cost_upper <= limit_) {
-        n.status = NodeStatus::kSafe;
-        n.star = std::move(s);
-        return result;
-      }
-      if (n.cost_lower > limit_) {
-        n.status = NodeStatus::kUnsafe;
-        result.found_dead = true;
-        return result;
-      }
-    }
+    nodes_[static_cast<std::size_t>(id)].status = NodeStatus::kDead;  // the oracle found P empty
+    result.found_dead = true;
+    return result;
   }
 }
 

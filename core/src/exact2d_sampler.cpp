@@ -141,11 +141,19 @@ SliceMarginal2d::SliceMarginal2d(const Eigen::MatrixXd& B, const Eigen::VectorXd
   double lo = std::max(support_lo_, -R - 1e-9), hi = std::min(support_hi_, R + 1e-9);
   lo = std::min(lo, best_x);
   hi = std::max(hi, best_x);
-  // The envelope only needs a point near the mode (its tangent is then nearly flat).
-  const double mode_tol = method_ == Exact2dDraw::kTable ? 1e-13 : 1e-9;
-  const GoldenSectionResult peak = golden_section_maximum(
-      [&](double t) { return log_density(t); }, lo, hi,
-      {.max_iterations = 120, .width_tolerance = mode_tol, .relative_width = true});
+  // The table needs the mode to rounding. The envelope only needs a point near it (its
+  // tangent is then nearly flat): any tangent point keeps h ≥ f, so the law is f whatever this
+  // tolerance, only its acceptance rate moves. 1e-4 of the bracket takes 19 golden steps
+  // instead of ~47 at 1e-9 (1 + |lo|), about half the set-up of a fresh node's sampler.
+  const GoldenSectionResult peak =
+      method_ == Exact2dDraw::kTable
+          ? golden_section_maximum(
+                [&](double t) { return log_density(t); }, lo, hi,
+                {.max_iterations = 120, .width_tolerance = 1e-13, .relative_width = true})
+          : golden_section_maximum([&](double t) { return log_density(t); }, lo, hi,
+                                   {.max_iterations = 120,
+                                    .width_tolerance = 1e-4 * (hi - lo),
+                                    .relative_width = false});
   double mode = peak.x;
   double log_max = peak.value;
   if (best_lf > log_max) {

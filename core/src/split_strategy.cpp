@@ -127,8 +127,11 @@ class BalancedMass final : public SplitStrategy {
 int SplitStrategy::choose(const SplitContext& ctx) const {
   const std::vector<int> open = ctx.star.open_neurons();
   assert(!open.empty());
-  Eigen::VectorXd lower, upper;
-  ctx.star.box_ranges(lower, upper);
+  Eigen::VectorXd own_lower, own_upper;
+  if (ctx.box_lower == nullptr || ctx.box_upper == nullptr)
+    ctx.star.box_ranges(own_lower, own_upper);
+  const Eigen::VectorXd& lower = ctx.box_lower != nullptr ? *ctx.box_lower : own_lower;
+  const Eigen::VectorXd& upper = ctx.box_upper != nullptr ? *ctx.box_upper : own_upper;
   std::vector<int> undecided;
   undecided.reserve(open.size());
   for (int j : open) {

@@ -111,6 +111,37 @@ void Star::split_neuron(int neuron, bool active) {
 
 void Star::advance_to_split(const Network& net) { StarAccess::advance_to_split(*this, net); }
 
+int Star::fix_box_stable(const Network& net, const Tolerances& tol) {
+  if (open_.empty()) return 0;
+  Eigen::VectorXd lower, upper;
+  box_ranges(lower, upper);
+  const Box& box = polytope_.box();
+  const Eigen::VectorXd mid = box.center();
+  const Eigen::VectorXd half = 0.5 * (box.upper - box.lower);
+  Eigen::VectorXd m(M_.cols());
+  int fixed = 0;
+  for (int j = 0; j < static_cast<int>(open_.size()); ++j) {
+    if (open_[j] == 0 || !(lower[j] >= 0.0 || upper[j] <= 0.0)) continue;
+    // step_relu's own interval and rule (the same expressions on a contiguous copy of the
+    // row, so the same rounding and the same sign).
+    m = M_.row(j).transpose();
+    const double slack = tol.empty_radius * m.norm();
+    const double centre = m.dot(mid) + v_[j];
+    const double spread = m.cwiseAbs().dot(half);
+    const double lo = centre - spread, hi = centre + spread;
+    if (lo >= -slack) {
+      StarAccess::fix(*this, j, true, std::nullopt);
+    } else if (hi <= slack) {
+      StarAccess::fix(*this, j, false, std::nullopt);
+    } else {
+      break;  // step_relu would consult the oracle: leave j to it
+    }
+    ++fixed;
+  }
+  if (fixed > 0 && !StarAccess::has_open(*this)) StarAccess::advance_to_split(*this, net);
+  return fixed;
+}
+
 void Star::box_ranges(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
   const Box& box = polytope_.box();
   const Eigen::VectorXd mid = box.center();
@@ -121,11 +152,10 @@ void Star::box_ranges(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
   upper = centre + spread;
 }
 
-StepReluResult step_relu(const Network& net, const Star& s, int neuron, const LinearOracle& oracle,
-                         const Tolerances& tol) {
+ReluSides relu_sides(const Star& s, int neuron, const LinearOracle& oracle, const Tolerances& tol) {
   assert(neuron >= 0 && neuron < static_cast<int>(s.map_offset().size()));
   assert(s.is_open(neuron));
-  StepReluResult result;
+  ReluSides sides;
   const Polytope& P = s.polytope();
   const Eigen::VectorXd m = s.map_matrix().row(neuron).transpose();
   const double v = s.map_offset()[neuron];
@@ -144,37 +174,53 @@ StepReluResult step_relu(const Network& net, const Star& s, int neuron, const Li
   // Without rows P is its box and the interval is already the exact range.
   if (lower < -slack && upper > slack && P.num_rows() > 0) {
     const auto [lo, hi] = oracle.minimize_maximize(P, m);
-    result.lp_calls = 2;
+    sides.lp_calls = 2;
     if (lo.status == LpStatus::kInfeasible || hi.status == LpStatus::kInfeasible) {
-      return result;  // P itself is empty: no child
+      return sides;  // P itself is empty: no child
     }
     // A failed side (kError) stays undecided: both children are kept, which still partitions P.
     if (lo.status == LpStatus::kOptimal) lower = lo.value + v;
     if (hi.status == LpStatus::kOptimal) upper = hi.value + v;
   }
-
   if (lower >= -slack) {  // z_j ≥ 0 on P: active only, P unchanged
-    result.sign_stable = true;
-    Star child = s;
-    StarAccess::fix(child, neuron, true, std::nullopt);
-    StarAccess::advance_to_split(child, net);
-    result.active = std::move(child);
+    sides.active = true;
   } else if (upper <= slack) {  // z_j ≤ 0 on P: inactive only, P unchanged
+    sides.inactive = true;
+  } else {
+    sides.active = sides.inactive = true;
+  }
+  return sides;
+}
+
+StepReluResult step_relu(const Network& net, const Star& s, int neuron, const LinearOracle& oracle,
+                         const Tolerances& tol) {
+  return relu_children(net, s, neuron, relu_sides(s, neuron, oracle, tol));
+}
+
+StepReluResult relu_children(const Network& net, const Star& s, int neuron,
+                             const ReluSides& sides) {
+  StepReluResult result;
+  result.lp_calls = sides.lp_calls;
+  if (!sides.active && !sides.inactive) return result;
+  const Polytope& P = s.polytope();
+  if (sides.active != sides.inactive) {  // one sign on P: P unchanged
     result.sign_stable = true;
     Star child = s;
-    StarAccess::fix(child, neuron, false, std::nullopt);
+    StarAccess::fix(child, neuron, sides.active, std::nullopt);
     StarAccess::advance_to_split(child, net);
-    result.inactive = std::move(child);
-  } else {
-    Star active = s;
-    StarAccess::fix(active, neuron, true, P.with_row(-m, v));  // z_j ≥ 0 ⇔ −m·x ≤ v
-    StarAccess::advance_to_split(active, net);
-    Star inactive = s;
-    StarAccess::fix(inactive, neuron, false, P.with_row(m, -v));  // z_j ≤ 0 ⇔ m·x ≤ −v
-    StarAccess::advance_to_split(inactive, net);
-    result.active = std::move(active);
-    result.inactive = std::move(inactive);
+    (sides.active ? result.active : result.inactive) = std::move(child);
+    return result;
   }
+  const Eigen::VectorXd m = s.map_matrix().row(neuron).transpose();
+  const double v = s.map_offset()[neuron];
+  Star active = s;
+  StarAccess::fix(active, neuron, true, P.with_row(-m, v));  // z_j ≥ 0 ⇔ −m·x ≤ v
+  StarAccess::advance_to_split(active, net);
+  Star inactive = s;
+  StarAccess::fix(inactive, neuron, false, P.with_row(m, -v));  // z_j ≤ 0 ⇔ m·x ≤ −v
+  StarAccess::advance_to_split(inactive, net);
+  result.active = std::move(active);
+  result.inactive = std::move(inactive);
   return result;
 }
 

@@ -22,10 +22,10 @@
 // sampled in closed form, and z1 ~ h is kept with probability f(z1)/h(z1). The law is f
 // exactly, whatever the tangent points (they only set the acceptance rate, ≈ 0.8 for a
 // Gaussian-like marginal); everything is in log space relative to the envelope, so far tails
-// cost the same. Set-up: the slice lines, the mode (golden section to 1e-9), 3–10 density
-// evaluations: a few microseconds, against hundreds for the table. If the envelope cannot be
-// built (a tangent that does not decay towards an infinite end, which concavity excludes up to
-// rounding) the table is built instead.
+// cost the same. Set-up: the slice lines, a point near the mode (golden section to 1e-4 of its
+// bracket), 3–10 density evaluations: a few microseconds, against hundreds for the table. If the
+// envelope cannot be built (a tangent that does not decay towards an infinite end, which concavity
+// excludes up to rounding) the table is built instead.
 //
 // Example:
 //   Exact2dSampler s;

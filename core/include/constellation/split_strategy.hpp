@@ -42,6 +42,10 @@ struct SplitContext {
   std::uint64_t seed = 0;              // the estimator's stream for candidate j is
   std::uint64_t node_key = 0;          //   (seed, derive_stream(kMassEstimate, node_key, j + 1))
   std::int64_t* mass_calls = nullptr;  // incremented per estimator call (may be null)
+  // star.box_ranges(), if the caller has them (they change only with the layer: fixing a
+  // neuron zeroes its own row at most and leaves P's box alone); null: computed by choose.
+  const Eigen::VectorXd* box_lower = nullptr;
+  const Eigen::VectorXd* box_upper = nullptr;
 };
 
 class SplitStrategy {

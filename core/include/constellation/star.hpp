@@ -68,6 +68,15 @@ class Star {
   void split_neuron(int neuron, bool active);
   // advanced_to_split() in place.
   void advance_to_split(const Network& net);
+  // Fixes in place, in ascending order, every open neuron of the current layer whose sign is
+  // settled over P's box (box_ranges() ≥ 0 or ≤ 0) with the sign step_relu gives it, then
+  // advances to the next split if no neuron is left open. These are exactly the neurons that
+  // SplitStrategy::choose followed by step_relu would fix one per call (such a fix leaves P,
+  // hence every other neuron's box range, unchanged), in the same order and with the same
+  // result, without a star copy and a box-range pass per neuron. A neuron whose step_relu
+  // interval would not decide without the oracle (a rounding tie) ends the pass. Returns the
+  // number of neurons fixed.
+  int fix_box_stable(const Network& net, const Tolerances& tol);
 
  private:
   friend struct StarAccess;  // step_relu builds children
@@ -102,6 +111,20 @@ struct StepReluResult {
 // P empty gives no child. The rule is the same for every oracle ("polygon" is exact in d = 2).
 StepReluResult step_relu(const Network& net, const Star& s, int neuron, const LinearOracle& oracle,
                          const Tolerances& tol = {});
+
+// The sides of open neuron j that step_relu keeps, decided by the same rule without building
+// the children (lp_calls as there). Neither side: P is empty; one side: z_j has that sign on
+// P, and fix_neuron(j, active) followed by advance_to_split() gives step_relu's only child in
+// place.
+struct ReluSides {
+  bool active = false;
+  bool inactive = false;
+  int lp_calls = 0;
+};
+ReluSides relu_sides(const Star& s, int neuron, const LinearOracle& oracle,
+                     const Tolerances& tol = {});
+// step_relu's children for sides already decided by relu_sides (step_relu is the two in turn).
+StepReluResult relu_children(const Network& net, const Star& s, int neuron, const ReluSides& sides);
 
 // The affine function of output `output` on a leaf: f_output(x) = gradient·x + offset.
 struct AffineFunction {
