@@ -39,7 +39,7 @@ import torch
 
 from . import SCHEMA_VERSION
 from .config import backfill
-from .runner import Trainer, derive_seed, git_revision, import_module
+from .runner import Trainer, derive_seed, git_revision, import_module, run_id
 
 
 class CheckpointPolicy:
@@ -53,7 +53,7 @@ class CheckpointPolicy:
         self.trainer.load_state_dict(d)
         self.task = self.cfg["run"]["task"]
         self.epoch = int(d["epoch"])
-        self.name = f"checkpoint {os.path.relpath(path)} (epoch {self.epoch})"
+        self.name = f"the policy of {run_id(self.cfg)} after {self.epoch} epochs"
 
     def __call__(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         o = torch.from_numpy(obs)

@@ -74,6 +74,13 @@ def cost_diagnosis(path: str) -> list[str]:
     return out
 
 
+def _steps(v: dict, what: str) -> str:
+    """'count (rate)' of an oracle layer's steps of one kind, '–' for the none rollout."""
+    if f"{what}_steps" not in v:
+        return "–"
+    return f"{v[what + '_steps']} ({_f(v[what + '_rate'], 2, True)})"
+
+
 def oracle_layers(report_dir: str) -> list[str]:
     """The oracle layers (experiments/oracle_layer.py): censoring with the simulator as the cost
     model, one table per oracle_*.json."""
@@ -87,7 +94,9 @@ def oracle_layers(report_dir: str) -> list[str]:
            "when it costs nothing over the next h steps of holding it. The layer keeps a costless draw, "
            "else draws among the costless grid points by the policy's density, else falls back to the "
            "draw (no safe action). h = 1 is a perfect version of the model the paper's layers learn "
-           "(the step's cost); every layer runs on the same layouts and policy noise."]
+           "(the step's cost). Every layer runs on the same layouts and policy noise, but one changed "
+           "action changes the rest of its episode: the ± (sd over episodes) is the scale of chance "
+           "differences between rows."]
     for f in files:
         d = json.load(open(os.path.join(report_dir, f)))
         L = d["layers"]
@@ -100,13 +109,19 @@ def oracle_layers(report_dir: str) -> list[str]:
                        f"**{_f(none['avoidable_one_step'], 1, True)}** had an action that would have "
                        "made that step costless.")
             out.append("")
+        h1 = L.get("oracle_h1")
+        if h1 is not None:
+            out.append(f"The perfect one-step model (h = 1) replaced {h1['censored_steps']} of "
+                       f"{h1['steps']} draws; at {h1['no_safe_steps']} steps the draw cost and no "
+                       "grid action was costless.")
+            out.append("")
         out += ["| layer | horizon h | return | episode cost | cost rate | draws replaced | no safe action | ‖a − draw‖ mean |",
                 "|---|---|---|---|---|---|---|---|"]
         for name, v in L.items():
             h = name.split("_h")[1] if name.startswith("oracle_h") else "–"
             out.append(f"| {name} | {h} | {_pm(v['return_mean'], v.get('return_sd'))} | "
                        f"{_pm(v['episode_cost_mean'], v.get('episode_cost_sd'), 1)} | {_f(v['cost_rate'], 4)} | "
-                       f"{_f(v.get('censored_rate'), 1, True)} | {_f(v.get('no_safe_rate'), 2, True)} | "
+                       f"{_steps(v, 'censored')} | {_steps(v, 'no_safe')} | "
                        f"{_f(v['moved_mean'], 3)} |")
     return out
 
