@@ -4,8 +4,10 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <bit>
 #include <cassert>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numbers>
 #include <vector>
@@ -45,17 +47,11 @@ int owens_t_code(double h, double a) {
       1, 2, 4, 4,  4,  5,  5,  7,  7,  16, 16, 16, 11, 11, 11,  //
       1, 2, 3, 3,  5,  5,  7,  7,  16, 16, 16, 16, 16, 11, 11,  //
       1, 2, 3, 3,  5,  5,  17, 17, 17, 17, 16, 16, 16, 11, 11};
-  int ih = 14, ia = 7;
-  for (int i = 0; i < 14; ++i)
-    if (h <= hrange[i]) {
-      ih = i;
-      break;
-    }
-  for (int i = 0; i < 7; ++i)
-    if (a <= arange[i]) {
-      ia = i;
-      break;
-    }
+  // The first range that holds the value, as a count of the (sorted) ranges below it:
+  // branch-free, where the early-exit scans mispredicted on every polygon.
+  int ih = 0, ia = 0;
+  for (int i = 0; i < 14; ++i) ih += h > hrange[i];
+  for (int i = 0; i < 7; ++i) ia += a > arange[i];
   return select[ia * 15 + ih];
 }
 
@@ -156,6 +152,37 @@ double owens_t4(double h, double a, int m) {
   return val;
 }
 
+// e^x for x ∈ [−700, 0] (normal results), inline and branch-free so that owens_t5's 13 points
+// vectorise: x = k ln 2 + r with |r| ≤ ln 2 / 2 (ln 2 in two parts: k·kLn2Hi is exact for
+// |k| < 2^11), e^r by its Taylor polynomial of degree 13 (remainder < 4.1e-18 relative), times
+// 2^k added to the exponent bits. Within 2 ulp of std::exp (tested); libm's exp was 13 calls
+// of ~55 instructions each per T5 evaluation, a third of a polygon's cost.
+inline double exp_nonpositive(double x) {
+  constexpr double kLog2e = 1.4426950408889634074;
+  constexpr double kLn2Hi = 6.93147180369123816490e-01;  // 0x3fe62e42fee00000
+  constexpr double kLn2Lo = 1.90821492927058770002e-10;
+  constexpr double kShift = 0x1.8p52;  // adding it rounds to an integer in the low bits
+  const double t = x * kLog2e + kShift;
+  const double kd = t - kShift;
+  const double r = (x - kd * kLn2Hi) - kd * kLn2Lo;
+  double p = 1.0 / 6227020800.0;  // 1/13!
+  p = p * r + 1.0 / 479001600.0;
+  p = p * r + 1.0 / 39916800.0;
+  p = p * r + 1.0 / 3628800.0;
+  p = p * r + 1.0 / 362880.0;
+  p = p * r + 1.0 / 40320.0;
+  p = p * r + 1.0 / 5040.0;
+  p = p * r + 1.0 / 720.0;
+  p = p * r + 1.0 / 120.0;
+  p = p * r + 1.0 / 24.0;
+  p = p * r + 1.0 / 6.0;
+  p = p * r + 0.5;
+  p = p * r + 1.0;
+  p = p * r + 1.0;
+  const std::int64_t k = std::bit_cast<std::int64_t>(t) - std::bit_cast<std::int64_t>(kShift);
+  return std::bit_cast<double>(std::bit_cast<std::int64_t>(p) + (k << 52));
+}
+
 double owens_t5(double h, double a) {
   // Gauss–Legendre, squared abscissae and weights scaled by 1/(2π).
   static constexpr double pts[] = {
@@ -175,7 +202,7 @@ double owens_t5(double h, double a) {
   double val = 0.0;
   for (int i = 0; i < 13; ++i) {
     const double r = 1.0 + as * pts[i];
-    val += wts[i] * std::exp(hs * r) / r;
+    val += wts[i] * exp_nonpositive(hs * r) / r;  // hs·r ∈ [−12, −1] where T5 is chosen
   }
   return val * a;
 }
@@ -315,7 +342,11 @@ struct PolygonInfo {
 // Sines of angles below this count as parallel lines (unit normals).
 constexpr double kParallel = 1e-13;
 
-// The edges of ∩ {n_k·z ≤ c_k}: each half-plane's line restricted by all others. O(K²).
+// The edges of ∩ {n_k·z ≤ c_k}: each half-plane's line restricted by all others. O(K²), one
+// reciprocal per unordered pair: lines k and j meet at s_k = num_kj / den on line k and at
+// s_j = −num_jk / den on line j, den = n_k × n_j (n_j·τ_k = den, n_k·τ_j = −den exactly), so
+// the pair limits both lines (half the divisions of a per-line pass, which were a third of
+// the polygon's time).
 PolygonInfo build_polygon(const HalfPlanes& hp, Edges& edges) {
   PolygonInfo info;
   const int K = hp.size();
@@ -323,29 +354,45 @@ PolygonInfo build_polygon(const HalfPlanes& hp, Edges& edges) {
     info.shape = Shape::kWhole;
     return info;
   }
-  SmallBuffer<double, kStack> den(K), num(K);
+  // s·den ≤ num is an upper limit on s when den > 0 and a lower one when den < 0; masked
+  // min/max instead of branches (the sign is a coin flip). Parallel pairs are left to the rare
+  // pass below.
+  SmallBuffer<double, kStack> lo(K), hi(K);
+  SmallBuffer<unsigned char, kStack> has_parallel(K);
+  for (int k = 0; k < K; ++k) {
+    lo[k] = -kInf;
+    hi[k] = kInf;
+    has_parallel[k] = 0;
+  }
+  for (int k = 0; k < K; ++k) {
+    const double nxk = hp[k].nx, nyk = hp[k].ny, ck = hp[k].c;
+    double s0 = lo[k], s1 = hi[k];
+    unsigned char par_k = has_parallel[k];
+    for (int j = k + 1; j < K; ++j) {
+      const double nxj = hp[j].nx, nyj = hp[j].ny, cj = hp[j].c;
+      const double den = nxj * -nyk + nyj * nxk;  // n_j·τ_k
+      const double dot = nxj * nxk + nyj * nyk;
+      const double r = 1.0 / den;  // ±∞ where den = 0: masked out
+      const double qk = (cj - ck * dot) * r;
+      const double qj = -(ck - cj * dot) * r;
+      const bool up = den > kParallel, down = den < -kParallel;
+      s1 = std::min(s1, up ? qk : kInf);
+      s0 = std::max(s0, down ? qk : -kInf);
+      hi[j] = std::min(hi[j], down ? qj : kInf);
+      lo[j] = std::max(lo[j], up ? qj : -kInf);
+      const bool par = !up && !down;
+      par_k |= par;
+      has_parallel[j] |= par;
+    }
+    lo[k] = s0;
+    hi[k] = s1;
+    has_parallel[k] = par_k;
+  }
   for (int k = 0; k < K; ++k) {
     const double nxk = hp[k].nx, nyk = hp[k].ny, ck = hp[k].c;
     const double tx = -nyk, ty = nxk;
-    // Two vectorisable passes over j: s·den_j ≤ num_j is an upper limit on s when den_j > 0,
-    // a lower one when den_j < 0; masked min/max instead of branches (the sign of den is a coin
-    // flip). Parallel rows (and j = k itself) are left to the rare third pass.
-    for (int j = 0; j < K; ++j) {
-      den[j] = hp[j].nx * tx + hp[j].ny * ty;  // n_j·τ_k
-      num[j] = hp[j].c - ck * (hp[j].nx * nxk + hp[j].ny * nyk);
-    }
-    double s0 = -kInf, s1 = kInf;
-    int parallel = 0;
-    for (int j = 0; j < K; ++j) {
-      const double q = num[j] / den[j];  // ±∞ or NaN where den = 0: masked out
-      const bool up = den[j] > kParallel, down = den[j] < -kParallel;
-      s1 = std::min(s1, up ? q : kInf);
-      s0 = std::max(s0, down ? q : -kInf);
-      parallel += !up && !down;
-    }
-    const bool any_parallel = parallel > 1;  // j = k is always parallel to itself
-    bool alive = s0 < s1;
-    if (any_parallel) {
+    bool alive = lo[k] < hi[k];
+    if (has_parallel[k]) {
       for (int j = 0; j < K && alive; ++j) {
         if (j == k) continue;
         const double den = hp[j].nx * tx + hp[j].ny * ty;
@@ -363,7 +410,7 @@ PolygonInfo build_polygon(const HalfPlanes& hp, Edges& edges) {
         }
       }
     }
-    if (alive) edges.push_back({k, s0, s1});
+    if (alive) edges.push_back({k, lo[k], hi[k]});
   }
   if (edges.size() == 0) {
     info.shape = Shape::kEmpty;  // empty, or a point
@@ -705,8 +752,9 @@ MassEstimate Exact2dEstimator::estimate_impl(const Gaussian& g, const LinearCons
       if (!(lo <= 0.0 && 0.0 <= hi)) return empty;
       continue;
     }
-    const double nx = w0 / norm, ny = w1 / norm;
-    const double l = lo / norm, u = hi / norm;
+    const double inv = 1.0 / norm;  // one division per row instead of four
+    const double nx = w0 * inv, ny = w1 * inv;
+    const double l = lo * inv, u = hi * inv;
     if (!(l < u)) return empty;
     if (u < kInf) hp.push_back({nx, ny, u});
     if (l > -kInf) hp.push_back({-nx, -ny, -l});
