@@ -122,6 +122,99 @@ TEST_CASE("Owen's T agrees with Boost.Math on a grid", "[exact_2d][owens_t]") {
   CHECK(worst < 2e-16);
 }
 
+TEST_CASE("Owen's T: method boundaries and the Gauss-Legendre region against Boost.Math",
+          "[exact_2d][owens_t]") {
+  // Patefield–Tandy's h and a range limits, where the method lookup switches (each limit
+  // belongs to the range below it), and a fine grid over T5's region h ∈ (1.6, 3.4],
+  // a ∈ (0.36, 1) (13 Gauss–Legendre nodes through the inline exp).
+  const double hs[] = {0.02, 0.06, 0.09, 0.125, 0.26, 0.4, 0.6,
+                       1.6,  1.7,  2.33, 2.4,   3.36, 3.4, 4.8};
+  const double as[] = {0.025, 0.09, 0.15, 0.36, 0.5, 0.9, 0.99999};
+  double worst = 0.0;
+  for (double h : hs)
+    for (double a : as)
+      for (double dh : {-1e-12, 0.0, 1e-12})
+        for (double da : {-1e-12, 0.0, 1e-12}) {
+          const double x = h + dh, y = a + da;
+          worst = std::max(worst, std::abs(owens_t(x, y) - boost::math::owens_t(x, y)));
+        }
+  CHECK(worst < 2e-16);
+  worst = 0.0;
+  for (double h = 1.6; h <= 3.41; h += 0.0113)
+    for (double a = 0.36; a < 1.0; a += 0.0071)
+      worst = std::max(worst, std::abs(owens_t(h, a) - boost::math::owens_t(h, a)));
+  CHECK(worst < 1e-16);
+}
+
+TEST_CASE("exact-2d: random polygons against the log-space quadrature; repeated and parallel rows",
+          "[exact_2d]") {
+  // The pairwise edge construction on random polygons (3–10 rows, some two-sided), checked
+  // against the quadrature of cross-sections, which shares none of it.
+  RandomStream rng(20261222, 3);
+  auto random_rows = [&](int m) {
+    LinearConstraints c;
+    c.A.resize(m, 2);
+    c.lower.resize(m);
+    c.upper.resize(m);
+    for (int i = 0; i < m; ++i) {
+      const double angle = 2.0 * kPi * rng.uniform();
+      c.A(i, 0) = std::cos(angle);
+      c.A(i, 1) = std::sin(angle);
+      c.upper[i] = 0.2 + 2.5 * rng.uniform();
+      c.lower[i] = rng.uniform() < 0.3 ? -(0.2 + 2.5 * rng.uniform()) : -kInf;
+    }
+    return c;
+  };
+  int polygons = 0;
+  double worst = 0.0;
+  for (int k = 0; k < 300; ++k) {
+    const LinearConstraints c = random_rows(3 + k % 8);
+    const MassEstimate t = mass(standard2(), c, Exact2dPath::kOwensT);
+    const MassEstimate q = mass(standard2(), c, Exact2dPath::kLogQuadrature);
+    CAPTURE(k, t.probability, q.probability);
+    REQUIRE(t.status == q.status);
+    if (t.status == MassStatus::kEmpty) continue;
+    ++polygons;
+    worst = std::max(worst, std::abs(t.probability - q.probability));
+  }
+  CHECK(polygons > 200);
+  CHECK(worst < 1e-14);
+  // Repeated rows (the same normal with other limits, or scaled by 1 + 1e-15) and a row
+  // parallel within 1e-14: the polygon of the tightest limits, whatever the order of the rows.
+  worst = 0.0;
+  for (int k = 0; k < 200; ++k) {
+    const LinearConstraints base = random_rows(3 + k % 6);
+    LinearConstraints c = base;
+    const int m = base.rows();
+    c.A.conservativeResize(m + 3, 2);
+    c.lower.conservativeResize(m + 3);
+    c.upper.conservativeResize(m + 3);
+    c.A.row(m) = base.A.row(0);
+    c.lower[m] = base.lower[0] - 0.1;
+    c.upper[m] = base.upper[0] + 0.3;
+    c.A.row(m + 1) = base.A.row(1) * (1.0 + 1e-15);
+    c.lower[m + 1] = -kInf;
+    c.upper[m + 1] = base.upper[1] * (1.0 + 1e-15);
+    c.A(m + 2, 0) = base.A(2, 0) + 1e-14;
+    c.A(m + 2, 1) = base.A(2, 1);
+    c.lower[m + 2] = -kInf;
+    c.upper[m + 2] = base.upper[2] + 0.5;
+    // The same rows in reverse order: ties between parallel rows are broken by index.
+    LinearConstraints r = c;
+    r.A = c.A.colwise().reverse();
+    r.lower = c.lower.reverse();
+    r.upper = c.upper.reverse();
+    const MassEstimate p = mass(standard2(), base, Exact2dPath::kOwensT);
+    for (const LinearConstraints* v : {&c, &r}) {
+      const MassEstimate e = mass(standard2(), *v, Exact2dPath::kOwensT);
+      CAPTURE(k, p.probability, e.probability);
+      REQUIRE(e.status == p.status);
+      worst = std::max(worst, std::abs(e.probability - p.probability));
+    }
+  }
+  CHECK(worst < 1e-14);
+}
+
 TEST_CASE("exact-2d: reference polytopes of datasets/cdf-cases/README.md", "[exact_2d]") {
   const Gaussian& g = standard2();
   Eigen::MatrixXd A(3, 2);

@@ -405,8 +405,11 @@ PolygonInfo build_polygon(const HalfPlanes& hp, Edges& edges) {
             info.shape = Shape::kEmpty;
             return info;
           }
-        } else if (num < 0.0 || (num == 0.0 && j < k)) {
-          alive = false;  // a stricter (or identical, earlier) parallel half-plane
+        } else if (hp[j].c < ck || (hp[j].c == ck && j < k)) {
+          // A stricter (or identical, earlier) parallel half-plane. Compared by c alone, not
+          // by c_j − c_k (n_j·n_k): with rounded unit normals n_j·n_k can exceed 1, and then
+          // two copies of one half-plane each removed the other (both edges lost).
+          alive = false;
         }
       }
     }
@@ -578,6 +581,19 @@ MassEstimate log_quadrature_mass(const HalfPlanes& hp, const Edges& edges,
       breaks.push_back(t);
       t_lo = std::min(t_lo, t);
       t_hi = std::max(t_hi, t);
+    }
+    // An edge nearly perpendicular to u moves its cross-section limit r = w·z by |τ·w / τ·u|
+    // per unit of t: Φ of that limit steps from 0 to 1 within a t-interval of width
+    // ≈ 16 |τ·u / τ·w| with no vertex inside, which the adaptive rule's first nodes can miss
+    // altogether (an error of 5e-3 on a polygon of mass 0.36). Break points where the edge
+    // crosses r = 0, ±1, ±2, ±4, ±8 resolve the step.
+    const double tau_w = -h.ny * f.wx + h.nx * f.wy;
+    const double foot_w = h.c * (h.nx * f.wx + h.ny * f.wy);
+    if (std::abs(tau_u) < 0.25 * std::abs(tau_w)) {
+      for (double r : {-8.0, -4.0, -2.0, -1.0, 0.0, 1.0, 2.0, 4.0, 8.0}) {
+        const double s = (r - foot_w) / tau_w;
+        if (s > ed.s0 && s < ed.s1) breaks.push_back(foot_u + s * tau_u);
+      }
     }
   }
   if (info.distance > 0.0) t_lo = std::max(t_lo, info.distance);
