@@ -9,6 +9,9 @@
 //                                     1e-20 in d = 10 (equicorrelated ρ = ½ orthant, exact by
 //                                     one-factor quadrature): time, reported and actual
 //                                     relative error. Issue target: within 1 % in under 1 ms.
+//   BM_TiltingTail1e20Qmc/<n>         the same with randomised QMC proposals (TiltingOptions::qmc):
+//                                     24 random shifts of a lattice rule, n points in all; also
+//                                     the fraction of estimates the reliability rule flags.
 //   BM_WarmStart/<warm>/<d>           set-up of a child region (parent + one row through the
 //                                     parent's saddle point), cold (0) or warm (1) started from
 //                                     the parent: time and Newton iterations.
@@ -153,23 +156,31 @@ double one_factor_log_orthant(int d, double t) {
   return fmax + std::log(I);
 }
 
-void BM_TiltingTail1e20(benchmark::State& state) {
-  const int d = 10;
-  static const double t = [] {
+// The 1e-20 orthant of BM_TiltingTail1e20*: its threshold t and exact log-mass.
+struct Tail1e20 {
+  double t, log_exact;
+};
+const Tail1e20& tail_1e20() {
+  static const Tail1e20 c = [] {
     double lo = 0.0, hi = 20.0;
     for (int it = 0; it < 60; ++it) {
       const double mid = 0.5 * (lo + hi);
       (one_factor_log_orthant(10, mid) > std::log(1e-20) ? lo : hi) = mid;
     }
-    return 0.5 * (lo + hi);
+    const double t = 0.5 * (lo + hi);
+    return Tail1e20{t, one_factor_log_orthant(10, t)};
   }();
-  static const double log_exact = one_factor_log_orthant(d, t);
+  return c;
+}
+
+void run_tail_1e20(benchmark::State& state, const TiltingEstimator& est) {
+  const int d = 10;
+  const double t = tail_1e20().t, log_exact = tail_1e20().log_exact;
   const Gaussian g = equicorrelated(d);
   const LinearConstraints region =
       LinearConstraints::from_box(VectorXd::Constant(d, t), VectorXd::Constant(d, kInf));
-  const TiltingEstimator est({.samples = state.range(0)});
   double sum_rel = 0.0, sum_abs_err = 0.0, max_abs_err = 0.0;
-  std::int64_t runs = 0;
+  std::int64_t runs = 0, unreliable = 0, samples = 0;
   std::uint64_t call = 0;
   for (auto _ : state) {
     RandomStream rng(7, derive_stream(StreamPurpose::kMassEstimate, call++));
@@ -178,13 +189,28 @@ void BM_TiltingTail1e20(benchmark::State& state) {
     sum_rel += e.relative_error;
     sum_abs_err += err;
     max_abs_err = std::max(max_abs_err, err);
+    unreliable += !e.reliable();
+    samples = e.samples;
     ++runs;
   }
   state.counters["exact"] = std::exp(log_exact);
   state.counters["t"] = t;
+  state.counters["samples"] = static_cast<double>(samples);
   state.counters["rel_error_reported"] = sum_rel / runs;
   state.counters["rel_error_actual_mean"] = sum_abs_err / runs;
   state.counters["rel_error_actual_max"] = max_abs_err;
+  state.counters["unreliable_fraction"] = static_cast<double>(unreliable) / runs;
+}
+
+void BM_TiltingTail1e20Qmc(benchmark::State& state) {
+  TiltingOptions options;
+  options.qmc = true;
+  run_tail_1e20(state,
+                TiltingEstimator({.samples = state.range(0), .randomizations = 24}, options));
+}
+
+void BM_TiltingTail1e20(benchmark::State& state) {
+  run_tail_1e20(state, TiltingEstimator({.samples = state.range(0)}));
 }
 
 void BM_WarmStart(benchmark::State& state) {
@@ -235,6 +261,7 @@ BENCHMARK(BM_TiltingTail1e20)
     ->Arg(1000)
     ->Arg(2000)
     ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TiltingTail1e20Qmc)->Arg(744)->Arg(1032)->Arg(1464)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WarmStart)
     ->ArgsProduct({{0, 1}, {5, 10}})
     ->ArgNames({"warm", "d"})

@@ -499,6 +499,133 @@ TEST_CASE("the estimator is unbiased and its relative error honest over seeds", 
   }
 }
 
+// ── Randomised QMC proposals (tilting_estimate_qmc) ───────────────────────────────────────
+
+TEST_CASE("RQMC tilting: exact references within the reported error, reliable", "[tilting]") {
+  struct Case {
+    const char* name;
+    Gaussian g;
+    LinearConstraints region;
+    double log_exact;
+    double max_rel_error;  // at 24 shifts of 127 points
+  };
+  const MatrixXd precision = 0.5 * (MatrixXd::Identity(10, 10) + MatrixXd::Ones(10, 10));
+  const std::vector<Case> cases = {
+      {"B3 d=15", Gaussian(VectorXd::Zero(15), equicorrelated(15, 0.5)),
+       LinearConstraints::from_box(VectorXd::Zero(15), VectorXd::Constant(15, kInf)),
+       -std::log(16.0), 3e-3},
+      {"B8 d=10", Gaussian(VectorXd::Zero(10), precision.inverse()),
+       LinearConstraints::from_box(VectorXd::Constant(10, 0.5), VectorXd::Constant(10, 1.0)),
+       std::log(8.56248967736346261889415e-15), 2e-3},
+      {"B11", Gaussian(VectorXd::Zero(10), equicorrelated(10, 0.5)),
+       LinearConstraints::from_box(VectorXd::Constant(10, 3.0), VectorXd::Constant(10, kInf)),
+       std::log(1.3613003743e-7), 2e-3},
+      {"d=10 t=6 tail", Gaussian(VectorXd::Zero(10), equicorrelated(10, 0.5)),
+       LinearConstraints::from_box(VectorXd::Constant(10, 6.0), VectorXd::Constant(10, kInf)),
+       one_factor_log_orthant(10, 0.5, 6.0), 2e-3},
+      // Below the smallest double: the inversion works on tail masses, never on Φ near 1.
+      {"d=4 t=40", Gaussian(VectorXd::Zero(4), equicorrelated(4, 0.5)),
+       LinearConstraints::from_box(VectorXd::Constant(4, 40.0), VectorXd::Constant(4, kInf)),
+       one_factor_log_orthant(4, 0.5, 40.0), 2e-3},
+      {"P8 d=5 (m > d)", standard(5), p8(5), -std::log(3840.0), 5e-3},
+      {"P9 d=5 (m > d)", standard(5), p9(5), -std::log(120.0), 5e-3},
+      {"P5 (d = 2)", standard(2), triangle(4, 9), std::log(9.437288314716792e-10), 5e-3},
+  };
+  for (const Case& c : cases) {
+    CAPTURE(c.name);
+    const auto s = prepare_tilting(c.g, c.region);
+    RandomStream rng(11, derive_stream(StreamPurpose::kMassEstimate, 11));
+    const MassEstimate e = tilting_estimate_qmc(*s, 24 * 127, 24, rng);
+    const double ratio = std::exp(e.log_probability - c.log_exact);
+    CAPTURE(ratio - 1.0, e.relative_error, e.reliability_reason);
+    CHECK(e.samples == 24 * 127);
+    CHECK(std::isfinite(e.log_probability));
+    CHECK(std::abs(ratio - 1.0) <= kZ * e.relative_error);
+    CHECK(e.relative_error <= c.max_rel_error);
+    // The rule with the 24 shift means as the independent replicates: ok exactly when the
+    // certified worst case √((U/ℓ̂ − 1)/24) is at most 10 % (B3 and B11 have U/ℓ̂ > 1.24).
+    const double worst =
+        std::sqrt(std::max(std::exp(s->psi_star - e.log_probability) - 1.0, 0.0) / 24.0);
+    CAPTURE(worst);
+    CHECK(e.reliable() == (worst <= kMaxTrustedRelativeError));
+    CHECK(e.log_upper_bound == s->psi_star);
+  }
+}
+
+TEST_CASE("RQMC tilting: unbiased, honest over seeds, and more accurate than Monte Carlo",
+          "[tilting]") {
+  // As the Monte Carlo test above, with 24 independent shifts of 43 points (1032 proposals):
+  // each estimate's error is a t-variable with 23 degrees of freedom, P(|t| ≤ 2) = 0.943.
+  struct Case {
+    const char* name;
+    Gaussian g;
+    LinearConstraints region;
+    double log_exact;
+  };
+  const std::vector<Case> cases = {
+      {"P8 d=5 (m > d)", standard(5), p8(5), -std::log(3840.0)},
+      {"d=10 t=6 tail", Gaussian(VectorXd::Zero(10), equicorrelated(10, 0.5)),
+       LinearConstraints::from_box(VectorXd::Constant(10, 6.0), VectorXd::Constant(10, kInf)),
+       one_factor_log_orthant(10, 0.5, 6.0)}};
+  for (const Case& c : cases) {
+    CAPTURE(c.name);
+    const auto s = prepare_tilting(c.g, c.region);
+    const int seeds = 200;
+    double sum = 0.0, sum2 = 0.0, qmc_abs = 0.0, mc_abs = 0.0;
+    int covered = 0;
+    for (int k = 0; k < seeds; ++k) {
+      RandomStream rng(2000 + k, derive_stream(StreamPurpose::kMassEstimate, 78));
+      const MassEstimate e = tilting_estimate_qmc(*s, 1032, 24, rng);
+      REQUIRE(e.samples == 1032);
+      const double ratio = std::exp(e.log_probability - c.log_exact);
+      sum += ratio;
+      sum2 += ratio * ratio;
+      covered += std::abs(ratio - 1.0) <= 2.0 * e.relative_error;
+      qmc_abs += std::abs(ratio - 1.0);
+      const MassEstimate m = tilting_estimate(*s, 1032, rng);
+      mc_abs += std::abs(std::expm1(m.log_probability - c.log_exact));
+    }
+    const double mean = sum / seeds;
+    const double se = std::sqrt((sum2 / seeds - mean * mean) / (seeds - 1));
+    CAPTURE(mean - 1.0, se, covered, qmc_abs / seeds, mc_abs / seeds);
+    CHECK(std::abs(mean - 1.0) <= kZ * se);
+    CHECK(covered >= 0.87 * seeds);
+    CHECK(covered <= 0.995 * seeds);
+    // Measured: 4–7× smaller mean error than plain Monte Carlo on these integrands.
+    CHECK(qmc_abs < 0.5 * mc_abs);
+  }
+}
+
+TEST_CASE("RQMC tilting: the reliability rule counts shifts, not points; options", "[tilting]") {
+  // P8 d = 5 has U/ℓ ≈ 2: with 2 shifts the certified worst case √((U/ℓ − 1)/2) is far above
+  // 10 %, whatever the points per shift, so the bar is not certified and must say so.
+  const auto s = prepare_tilting(standard(5), p8(5));
+  REQUIRE(std::exp(s->psi_star + std::log(3840.0)) > 1.05);
+  RandomStream rng(5, derive_stream(StreamPurpose::kMassEstimate, 5));
+  const MassEstimate few = tilting_estimate_qmc(*s, 2 * 4093, 2, rng);
+  CHECK_FALSE(few.reliable());
+  CHECK(few.reliability_reason.find("bound exp(psi*)") != std::string_view::npos);
+  const MassEstimate many = tilting_estimate_qmc(*s, 64 * 127, 64, rng);
+  CAPTURE(many.relative_error, many.reliability_reason);
+  CHECK(many.reliable());
+  CHECK_THROWS_AS(tilting_estimate_qmc(*s, 1000, 1, rng), InvalidInput);
+  // The estimator's option: shifts from EstimatorOptions::randomizations.
+  TiltingOptions options;
+  options.qmc = true;
+  const TiltingEstimator est({.samples = 1032, .randomizations = 24}, options);
+  const MassEstimate e = est.estimate(standard(5), p8(5), rng);
+  CHECK(e.samples == 1032);
+  CHECK(std::abs(std::expm1(e.log_probability + std::log(3840.0))) <= kZ * e.relative_error);
+  CHECK_THROWS_AS(TiltingEstimator({.samples = 1000, .randomizations = 1}, options), InvalidInput);
+  // One group (r = 1): exact, as without QMC.
+  const auto one = prepare_tilting(
+      standard(2), LinearConstraints::from_box((VectorXd(2) << 1.0, -kInf).finished(),
+                                               (VectorXd(2) << kInf, kInf).finished()));
+  const MassEstimate exact = tilting_estimate_qmc(*one, 1000, 10, rng);
+  CHECK(exact.relative_error == 0.0);
+  CHECK(exact.probability == Approx(normal_cdf(-1.0)).epsilon(1e-14));
+}
+
 TEST_CASE("the fallback solver finds the same saddle point as Newton", "[tilting]") {
   const Gaussian g(VectorXd::Zero(6), equicorrelated(6, 0.5));
   for (const LinearConstraints& region :

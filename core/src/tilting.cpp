@@ -14,6 +14,7 @@
 #include <limits>
 
 #include "constellation/error.hpp"
+#include "constellation/lattice_rule.hpp"
 #include "constellation/normal.hpp"
 
 namespace constellation {
@@ -1292,6 +1293,51 @@ double tilting_proposal(const TiltingSetup& s, RandomStream& rng, double* y, boo
 
 namespace {
 
+// F⁻¹(u) for N(0, 1) truncated to [c, d], from the tail away from 0 (Φ(−|x|) keeps its relative
+// accuracy where Φ(|x|) rounds to 1). Also log(Φ(d) − Φ(c)) from the same two tail masses when
+// they do not cancel. False when inversion is not accurate: the masses cancel to below 1e-8
+// relative or underflow (the caller then draws exactly by other means).
+bool truncated_normal_inverse(double c, double d, double u, double* z, double* log_mass) {
+  const bool upper = c > -d;  // the interval lies mostly above 0: invert the upper tail
+  const double pc = upper ? normal_cdf(-c) : normal_cdf(c);
+  const double pd = upper ? normal_cdf(-d) : normal_cdf(d);
+  const double mass = upper ? pc - pd : pd - pc;
+  const double far = std::max(pc, pd);
+  if (!(mass > 1e-8 * far) || !(far > 0.0)) return false;
+  const double p = upper ? pc - u * mass : pc + u * mass;
+  if (!(p > 0.0 && p < 1.0)) return false;
+  const double x = upper ? -normal_quantile(p) : normal_quantile(p);
+  *z = std::clamp(x, c, d);
+  *log_mass = mass >= 0.5 * far ? std::log(mass) : log_tn_mass(c, d);
+  return true;
+}
+
+// One proposal of tilting_proposal's law with the sampled coordinates at the quantiles u
+// (r − 1 entries in (0, 1)); rng only where inversion is inaccurate.
+double tilting_proposal_at(const TiltingSetup& s, const double* u, RandomStream& rng, double* y) {
+  const int r = s.pivots;
+  double logw = 0.0;
+  for (int k = 0; k < r; ++k) {
+    double a, b;
+    s.interval(k, y, &a, &b);
+    if (!(a < b)) return -kInf;
+    if (k < r - 1) {
+      const double mk = s.mu_star[k];
+      const double c = a - mk, d = b - mk;
+      double z, log_mass;
+      if (!truncated_normal_inverse(c, d, u[k], &z, &log_mass)) {
+        z = sample_truncated_standard_normal(c, d, rng);
+        log_mass = log_tn_mass(c, d);
+      }
+      y[k] = mk + z;
+      logw += -0.5 * mk * mk - z * mk + log_mass;
+    } else {
+      logw += log_tn_mass(a, b);
+    }
+  }
+  return logw;
+}
+
 // The reliability rule (tilting.hpp): the weights lie in [0, U], U = exp(ψ*), so their variance
 // is at most ℓ (U − ℓ) and the relative standard error at most √((U/ℓ − 1)/n): a certified bar.
 void apply_tilting_reliability_rule(double psi_star, double max_log_weight, std::int64_t n,
@@ -1377,6 +1423,70 @@ MassEstimate tilting_estimate(const TiltingSetup& s, std::int64_t n, RandomStrea
   return e;
 }
 
+MassEstimate tilting_estimate_qmc(const TiltingSetup& s, std::int64_t n, int shifts,
+                                  RandomStream& rng) {
+  if (shifts < 2)
+    throw InvalidInput(fmt::format("tilting qmc: randomizations must be >= 2 (got {})", shifts));
+  const int dims = s.pivots - 1;
+  if (s.is_empty() || dims < 1 || dims > lattice_rule_max_dims())
+    return tilting_estimate(s, n, rng);
+  const LatticeRule rule = korobov_lattice_rule((n + shifts - 1) / shifts, dims);
+  MassEstimate e;
+  e.error_kind = ErrorKind::kStandardError;
+  e.iterations = s.newton_iterations + s.fallback_iterations;
+  e.log_upper_bound = s.psi_star;
+  std::vector<double> y(s.pivots), u(dims), lw(static_cast<std::size_t>(rule.points)),
+      log_means(static_cast<std::size_t>(shifts));
+  double max_lw = -kInf;
+  for (int j = 0; j < shifts; ++j) {
+    std::vector<double> shift(dims);
+    for (double& v : shift) v = rng.uniform();
+    LatticePoints points(rule, std::move(shift));
+    double shift_max = -kInf;
+    for (std::int64_t i = 0; i < rule.points; ++i) {
+      const std::vector<double>& x = points.next();
+      for (int k = 0; k < dims; ++k) {
+        // Tent transform; a point on the cube's boundary (u = 0 or 1, probability 0 under the
+        // shift) is moved inside by half an ulp so that the quantile stays finite.
+        const double t = 1.0 - std::abs(2.0 * x[k] - 1.0);
+        u[k] = std::clamp(t, 0x1p-54, 1.0 - 0x1p-54);
+      }
+      const double w = tilting_proposal_at(s, u.data(), rng, y.data());
+      lw[static_cast<std::size_t>(i)] = w;
+      shift_max = std::max(shift_max, w);
+    }
+    double sum = 0.0;
+    if (std::isfinite(shift_max))
+      for (double w : lw) sum += std::exp(w - shift_max);
+    log_means[static_cast<std::size_t>(j)] =
+        sum > 0.0 ? shift_max + std::log(sum / static_cast<double>(rule.points)) : -kInf;
+    max_lw = std::max(max_lw, shift_max);
+  }
+  e.samples = static_cast<std::int64_t>(shifts) * rule.points;
+  // Mean and spread of the shift means, relative to the largest.
+  const double top = *std::max_element(log_means.begin(), log_means.end());
+  if (!std::isfinite(top)) {
+    e.probability = 0.0;
+    e.log_probability = -kInf;
+    e.error = 0.0;
+    e.relative_error = kInf;
+    e.mark_unreliable("every proposal died: a zero estimate whose error is unknown");
+    return e;
+  }
+  double mean = 0.0;
+  for (double l : log_means) mean += std::exp(l - top);
+  mean /= shifts;
+  double m2 = 0.0;
+  for (double l : log_means) m2 += (std::exp(l - top) - mean) * (std::exp(l - top) - mean);
+  const double variance = m2 / (shifts - 1);
+  e.log_probability = top + std::log(mean);
+  e.probability = std::exp(e.log_probability);
+  e.relative_error = std::sqrt(variance / shifts) / mean;
+  e.error = e.relative_error * e.probability;
+  apply_tilting_reliability_rule(s.psi_star, max_lw, shifts, e);
+  return e;
+}
+
 // ── Estimator and sampler ──────────────────────────────────────────────────────────────────
 
 TiltingEstimator::TiltingEstimator(EstimatorOptions options, TiltingOptions tilting)
@@ -1386,6 +1496,9 @@ TiltingEstimator::TiltingEstimator(EstimatorOptions options, TiltingOptions tilt
   if (this->options().samples < 2)
     throw InvalidInput(
         fmt::format("tilting: samples must be >= 2 (got {})", this->options().samples));
+  if (tilting_.qmc && this->options().randomizations < 2)
+    throw InvalidInput(fmt::format("tilting qmc: randomizations must be >= 2 (got {})",
+                                   this->options().randomizations));
 }
 
 MassEstimate TiltingEstimator::estimate_impl(const Gaussian& g, const LinearConstraints& region,
@@ -1397,7 +1510,9 @@ MassEstimate TiltingEstimator::estimate_impl(const Gaussian& g, const LinearCons
     own = prepare_tilting(g, region, tilting_, warm);
     s = own.get();
   }
-  MassEstimate e = tilting_estimate(*s, options().samples, rng);
+  MassEstimate e = tilting_.qmc
+                       ? tilting_estimate_qmc(*s, options().samples, options().randomizations, rng)
+                       : tilting_estimate(*s, options().samples, rng);
   if (setup)
     *setup = own ? std::shared_ptr<const WarmStart>(own) : std::make_shared<const TiltingSetup>(*s);
   return e;

@@ -87,6 +87,15 @@
 // relative error exceeds 10 %, or that certified worst case √((U/ℓ̂ − 1)/n) exceeds 10 %.
 // tilting-bound is a certified bound (kUpperBound) and always kOk.
 //
+// Randomised QMC (TiltingOptions::qmc, tilting_estimate_qmc). The proposal is a deterministic
+// function of r − 1 uniforms when each coordinate is drawn by inversion, so the weights can be
+// averaged over a randomly shifted lattice rule instead of iid points: each shifted rule is an
+// unbiased estimate and independent shifts give the standard error. On the d = 10 orthant of
+// mass 1e-20 (bench_samplers BM_TiltingTail1e20*) 24 shifts of 43 points (1032 proposals) had a
+// worst actual error of 0.46 % over 200 seeds where 1000 iid proposals had 2.2 %, at the same
+// cost per proposal. The reliability rule then counts shifts, not points (see the function):
+// with U/ℓ = 1.2 there, 24 shifts certify the bar, 16 do not.
+//
 // Warm starts. A child region differs from its parent by one row. The set-up (a TiltingSetup,
 // also a WarmStart) keeps the saddle point; for a child with the same Gaussian, Newton starts
 // from the parent's point mapped through white coordinates (z* = Q_parentᵀ y*, then
@@ -125,6 +134,10 @@ struct TiltingOptions {
   // With m > n rows, choose pivots among the facets (rows not redundant for the region, one LP
   // per row side) before the redundant rows, which are then merged where they cannot bind.
   bool prefer_facets = true;
+  // Estimator only: randomised quasi-Monte Carlo instead of plain Monte Carlo proposals
+  // (tilting_estimate_qmc), with EstimatorOptions::randomizations independent shifts sharing
+  // EstimatorOptions::samples points.
+  bool qmc = false;
   // Names the invalid field and constraint; empty string when valid.
   std::string validate() const;
 };
@@ -201,6 +214,22 @@ double tilting_proposal(const TiltingSetup& s, RandomStream& rng, double* y, boo
 // the weights' mean over the mean, from log-weights; error_kind kStandardError). For r ≤ 1 the
 // value is exact (error 0, no samples).
 MassEstimate tilting_estimate(const TiltingSetup& s, std::int64_t n, RandomStream& rng);
+
+// The same estimator with randomised quasi-Monte Carlo proposals: the r − 1 sampled
+// coordinates are drawn by inversion, y_k = μ_k + F⁻¹(u_k) with F the N(0, 1) law truncated to
+// [a_k − μ_k, b_k − μ_k], at the points u of a Korobov lattice rule (lattice_rule.hpp) with
+// the fewest points ≥ ⌈n / shifts⌉, randomly shifted and tent-transformed (u ↦ 1 − |2u − 1|,
+// which keeps each point uniform and makes the integrand periodic, Hickernell 2002), once per
+// shift. Each point is a proposal of exactly the tilted law, so every shift's mean is unbiased
+// and the `shifts` independent means give the standard error (error_kind kStandardError,
+// `samples` = shifts × rule size). Where inversion would lose its accuracy (an interval whose
+// tail masses cancel to below 1e-8 relative, or underflow) that coordinate is drawn by the
+// exact sampler from rng instead, which keeps the law. The reliability rule is tilting_estimate's
+// with the shift means in place of the weights: each lies in [0, U], so the certified worst case is
+// √((U/ℓ̂ − 1)/shifts). Falls back to tilting_estimate when r − 1 exceeds the lattice table's
+// dimensions. Needs shifts ≥ 2.
+MassEstimate tilting_estimate_qmc(const TiltingSetup& s, std::int64_t n, int shifts,
+                                  RandomStream& rng);
 
 // ψ(y, μ) for y, μ of size r − 1, with its gradient F = (∂ψ/∂y, ∂ψ/∂μ) (size 2(r − 1)) and the
 // symmetric Jacobian of F (the Hessian of ψ, blocks ordered (y, μ)) when the pointers are
