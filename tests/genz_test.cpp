@@ -233,6 +233,32 @@ TEST_CASE("genz: equicorrelated boxes and tails (B2, B2', B3, B10, B11)", "[genz
   CHECK(std::isfinite(b10.log_probability));
 }
 
+TEST_CASE("genz: the tent transform on kink-free boxes (B3 at d = 15 within 0.1 %), honest bar",
+          "[genz]") {
+  // Every group has one row (a box): no merged interval, no kink, so the lattice points are
+  // tent-transformed. Measured over 200 seeds at the default 20 000 points: mean actual error
+  // 0.024 % (0.082 % without the tent), worst 0.09 % (0.29 %); at 2 000 points 1.6 % of 1 000
+  // seeds fell outside the 3σ bar (t₉: 1.5 %).
+  const Gaussian g(Eigen::VectorXd::Zero(15), equicorrelation(15, 0.5));
+  const LinearConstraints box =
+      LinearConstraints::from_box(Eigen::VectorXd::Zero(15), Eigen::VectorXd::Constant(15, kInf));
+  const int seeds = 40;
+  double sum = 0.0, worst = 0.0;
+  int outside = 0;
+  for (int k = 0; k < seeds; ++k) {
+    const MassEstimate e = genz(g, box, 20000, 500 + k);
+    REQUIRE(e.reliable());
+    const double err = std::abs(e.probability * 16.0 - 1.0);
+    sum += err;
+    worst = std::max(worst, err);
+    outside += std::abs(e.probability - 1.0 / 16.0) > e.error;
+  }
+  CAPTURE(sum / seeds, worst, outside);
+  CHECK(sum / seeds < 5e-4);
+  CHECK(worst < 1e-3);
+  CHECK(outside <= 2);
+}
+
 TEST_CASE("genz: polytopes with m > d (P1–P9)", "[genz]") {
   Eigen::MatrixXd A(3, 2);
   A << -1, 0, 0, -1, 1, 1;

@@ -90,6 +90,9 @@ struct Plan {
   std::vector<double> coef;  // rows × D, row-major
   std::vector<double> lo, hi;
   std::vector<int> begin;  // D + 1
+  // Every group has one row: the integrand has no kinks (no max/min among a group's limits
+  // switches), so the lattice points are tent-transformed (see lattice_to_w).
+  bool tent = false;
 };
 
 Plan make_plan(const GenzReduction& red) {
@@ -103,6 +106,9 @@ Plan make_plan(const GenzReduction& red) {
   p.lo.assign(red.lower.data(), red.lower.data() + m);
   p.hi.assign(red.upper.data(), red.upper.data() + m);
   p.begin = red.group_begin;
+  p.tent = true;
+  for (std::size_t j = 0; j + 1 < p.begin.size(); ++j)
+    p.tent = p.tent && p.begin[j + 1] - p.begin[j] == 1;
   return p;
 }
 
@@ -148,12 +154,14 @@ double richtmyer(int k) {
 }
 
 // The lattice coordinate as the integrand's w, kept strictly inside (0, 1): the draw at w = 0
-// with a = −∞ would be −∞. No baker's (tent) transform 1 − |2x − 1|, although Genz's MVKBRV and
-// mvtnorm periodize with it: the integrand has kinks wherever the merged interval's active row
-// changes, and with the tent the error over shifts becomes a rare large bump on a constant
-// offset. On the d = 2 leaves of the verify study's full tier (4 336 estimates) 52 were more
-// than 12 standard errors off (P(|t₉| > 12) ≈ 8e-7 each) and the 95 % intervals covered 89.7 %;
-// without it, 0 and 91.4 % (t₉: 91.8 %).
+// with a = −∞ would be −∞. The baker's (tent) transform 1 − |2x − 1| (Genz's MVKBRV, mvtnorm)
+// only where no group merges rows (Plan::tent): the integrand has kinks wherever a merged
+// interval's active row changes, and with the tent the error over shifts becomes a rare large
+// bump on a constant offset. On the d = 2 leaves of the verify study's full tier (4 336
+// estimates) 52 were more than 12 standard errors off (P(|t₉| > 12) ≈ 8e-7 each) and the 95 %
+// intervals covered 89.7 %; without it, 0 and 91.4 % (t₉: 91.8 %). Without merged rows the
+// integrand is smooth and the tent helps: the d = 15 equicorrelated orthant (B3) at 20 000
+// points, 200 seeds: mean error 0.024 % instead of 0.082 %, worst 0.09 % instead of 0.29 %.
 inline double lattice_to_w(double x) {
   constexpr double kWMin = 0x1.0p-54, kWMax = 1.0 - 0x1.0p-53;
   return std::clamp(x, kWMin, kWMax);
@@ -175,7 +183,9 @@ ShiftMean log_mean_over_points(const Plan& p, std::int64_t n, NextPoint&& next_p
   for (std::int64_t i = 0; i < n; ++i) {
     const std::vector<double>& x = next_point();
     for (int k = 0; k < s; ++k)
-      w[static_cast<std::size_t>(k)] = lattice_to_w(x[static_cast<std::size_t>(k)]);
+      w[static_cast<std::size_t>(k)] =
+          lattice_to_w(p.tent ? 1.0 - std::abs(2.0 * x[static_cast<std::size_t>(k)] - 1.0)
+                              : x[static_cast<std::size_t>(k)]);
     const double v = log_integrand(p, w.data(), y.data());
     if (v == -kInf) continue;
     if (v > M) {

@@ -1431,6 +1431,10 @@ MassEstimate tilting_estimate_qmc(const TiltingSetup& s, std::int64_t n, int shi
   if (s.is_empty() || dims < 1 || dims > lattice_rule_max_dims())
     return tilting_estimate(s, n, rng);
   const LatticeRule rule = korobov_lattice_rule((n + shifts - 1) / shifts, dims);
+  // The tent transform only where no group has several pieces: a merged interval's max/min
+  // makes kinks, on which tent-transformed lattices gave genz rare large errors (genz.cpp).
+  bool tent = true;
+  for (int k = 0; k < s.pivots; ++k) tent = tent && s.group_begin[k + 1] - s.group_begin[k] == 1;
   MassEstimate e;
   e.error_kind = ErrorKind::kStandardError;
   e.iterations = s.newton_iterations + s.fallback_iterations;
@@ -1446,9 +1450,9 @@ MassEstimate tilting_estimate_qmc(const TiltingSetup& s, std::int64_t n, int shi
     for (std::int64_t i = 0; i < rule.points; ++i) {
       const std::vector<double>& x = points.next();
       for (int k = 0; k < dims; ++k) {
-        // Tent transform; a point on the cube's boundary (u = 0 or 1, probability 0 under the
-        // shift) is moved inside by half an ulp so that the quantile stays finite.
-        const double t = 1.0 - std::abs(2.0 * x[k] - 1.0);
+        // A point on the cube's boundary (u = 0 or 1, probability 0 under the shift) is moved
+        // inside by half an ulp so that the quantile stays finite.
+        const double t = tent ? 1.0 - std::abs(2.0 * x[k] - 1.0) : x[k];
         u[k] = std::clamp(t, 0x1p-54, 1.0 - 0x1p-54);
       }
       const double w = tilting_proposal_at(s, u.data(), rng, y.data());

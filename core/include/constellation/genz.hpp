@@ -14,8 +14,9 @@
 // last variable is analytic), not over m − 1 dimensions as in mvtnorm.
 //
 // QMC: a Korobov rank-1 lattice rule in D − 1 dimensions (lattice_rule.hpp; prime sizes from
-// 31 to 4.2 M points, parameters optimised offline by scripts/lattice_table.py), without the
-// baker's (tent) transform (genz.cpp says why), `randomizations` independent uniform shifts
+// 31 to 4.2 M points, parameters optimised offline by scripts/lattice_table.py), with the
+// baker's (tent) transform only when no group merges rows (genz.cpp says why: merged
+// intervals make kinks), `randomizations` independent uniform shifts
 // from the RandomStream, and the
 // smallest tabulated size ≥ samples / randomizations points per shift. (Beyond the table's 32
 // dimensions, Richtmyer's Kronecker sequence {i α}, α_k = frac(√p_k), takes the lattice's
@@ -23,10 +24,11 @@
 // scaled doubles, means by log-sum-exp), so masses far below the smallest double stay finite
 // in log_probability. error = 3 × the standard error over shifts (ErrorKind::kThreeSigma).
 // With an error target, the rule grows until the target or max_samples is reached, each next
-// size predicted from the error's measured rate in n (×2 … ×64, genz.cpp next_rule_size); the estimate and its error come from the shifts of the final rule alone (at the
-// largest tabulated rule, further shifts are pooled). MVTDST instead combines levels by their
-// estimated inverse variances, which on skewed integrands picks the level whose variance came
-// out small by chance: the verify study saw 1 % errors reported as 0.03 %.
+// size predicted from the error's measured rate in n (×2 … ×64, genz.cpp next_rule_size); the
+// estimate and its error come from the shifts of the final rule alone (at the largest tabulated
+// rule, further shifts are pooled). MVTDST instead combines levels by their estimated inverse
+// variances, which on skewed integrands picks the level whose variance came out small by chance:
+// the verify study saw 1 % errors reported as 0.03 %.
 //
 // Limits: the relative accuracy falls in far tails (cdf-cases P8 at d = 10), as for mvtnorm;
 // intervals narrower than ~1e-8 lose relative accuracy in Φ(b) − Φ(a). On rare-event

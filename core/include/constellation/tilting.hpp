@@ -218,16 +218,17 @@ MassEstimate tilting_estimate(const TiltingSetup& s, std::int64_t n, RandomStrea
 // The same estimator with randomised quasi-Monte Carlo proposals: the r − 1 sampled
 // coordinates are drawn by inversion, y_k = μ_k + F⁻¹(u_k) with F the N(0, 1) law truncated to
 // [a_k − μ_k, b_k − μ_k], at the points u of a Korobov lattice rule (lattice_rule.hpp) with
-// the fewest points ≥ ⌈n / shifts⌉, randomly shifted and tent-transformed (u ↦ 1 − |2u − 1|,
-// which keeps each point uniform and makes the integrand periodic, Hickernell 2002), once per
-// shift. Each point is a proposal of exactly the tilted law, so every shift's mean is unbiased
-// and the `shifts` independent means give the standard error (error_kind kStandardError,
-// `samples` = shifts × rule size). Where inversion would lose its accuracy (an interval whose
-// tail masses cancel to below 1e-8 relative, or underflow) that coordinate is drawn by the
-// exact sampler from rng instead, which keeps the law. The reliability rule is tilting_estimate's
-// with the shift means in place of the weights: each lies in [0, U], so the certified worst case is
-// √((U/ℓ̂ − 1)/shifts). Falls back to tilting_estimate when r − 1 exceeds the lattice table's
-// dimensions. Needs shifts ≥ 2.
+// the fewest points ≥ ⌈n / shifts⌉, randomly shifted (once per shift) and, when no group has
+// several pieces (no merged interval, hence no kink), tent-transformed (u ↦ 1 − |2u − 1|,
+// which keeps each point uniform and makes the integrand periodic, Hickernell 2002; genz.cpp
+// says why not on kinks). Each point is a proposal of exactly the tilted law, so every shift's mean
+// is unbiased and the `shifts` independent means give the standard error (error_kind
+// kStandardError, `samples` = shifts × rule size). Where inversion would lose its accuracy (an
+// interval whose tail masses cancel to below 1e-8 relative, or underflow) that coordinate is drawn
+// by the exact sampler from rng instead, which keeps the law. The reliability rule is
+// tilting_estimate's with the shift means in place of the weights: each lies in [0, U], so the
+// certified worst case is √((U/ℓ̂ − 1)/shifts). Falls back to tilting_estimate when r − 1 exceeds
+// the lattice table's dimensions. Needs shifts ≥ 2.
 MassEstimate tilting_estimate_qmc(const TiltingSetup& s, std::int64_t n, int shifts,
                                   RandomStream& rng);
 
