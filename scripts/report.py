@@ -88,6 +88,21 @@ class Suite:
         m = self.median(run)
         return m.get(key) if m else None
 
+    def remeasured(self, run):
+        """The stamp of scripts/bench_rows when the row is newer than the suite's run, else None."""
+        m = self.median(run)
+        return m.get("remeasured") if m else None
+
+
+def remeasured_note(suite, run):
+    """' (re-measured DATE at load L, git SHA)' for a row spliced in by scripts/bench_rows."""
+    r = suite.remeasured(run) if suite else None
+    if not r:
+        return ""
+    load = max(r.get("load_avg_1min_before") or 0.0, r.get("load_avg_1min_after") or 0.0)
+    return (f" (re-measured {r.get('date', '?')[:10]} at 1-min load up to {load:.1f}, "
+            f"git {r.get('git_sha', '?')})")
+
 
 def load_suites(bench_dir):
     out = {}
@@ -314,15 +329,16 @@ def section_targets(R, suites, ext):
         ips = m.get("items_per_second")
         err = m.get("max_abs_error_vs_quadrature")
         rows.append(("#3 exact-2d ≥ 10^6 polygon masses/s (m = 8), abs. error < 1e-14", f"`{n}`",
-                     f"{ips / 1e6:.3g} M/s, max abs. error {err:.2g}" if ips else "–",
+                     (f"{ips / 1e6:.3g} M/s, max abs. error {err:.2g}" if ips else "–")
+                     + remeasured_note(e, n),
                      verdict(ips and ips >= 1e6 and err is not None and err < 1e-14)))
     sm = suites.get("samplers")
     for n in find(sm, r"TiltingTail1e20"):
         us = sm.us(n)
         err = sm.counter(n, "rel_error_actual_max")
         rows.append(("#3 tilting within 1 % at mass 1e-20, d = 10, < 1 ms", f"`{n}`",
-                     f"{fmt_us(us)}, worst actual rel. error {100 * err:.2g} %"
-                     if err is not None else fmt_us(us),
+                     (f"{fmt_us(us)}, worst actual rel. error {100 * err:.2g} %"
+                      if err is not None else fmt_us(us)) + remeasured_note(sm, n),
                      verdict(us < 1000 and err is not None and err < 0.01)))
     for n in find(e, r"factor/d:10/m:10/depth:1e-20/tilting$"):
         us = e.us(n)
@@ -930,13 +946,17 @@ def section_reliability(R, ext_dir):
           f"{doc['ok']} say `ok`; **{doc['ok_but_bar_fails']}** say `ok` while their bar misses the "
           f"exact reference (bar: 1× a 3σ error, 3× a standard error); "
           f"{doc['unreliable_bar_fails']} bars that miss say `unreliable`; the default fell back "
-          f"to tilting {doc['fallbacks']} times. Rows that are `unreliable` or fell back:")
+          f"to tilting {doc['fallbacks']} times. Rows that are `unreliable`, fell back, or say "
+          f"`ok` while their bar misses (genz's 3σ bar comes from 10 shifts: a t₉ bar, which a "
+          f"correct estimate misses by chance in 1.5 % of runs; the default's row is the same "
+          f"estimate as genz's):")
     R.add()
     trows = [[r["case"], r["d"], r["requested"], r["estimator"], r["fallback_from"] or "",
               fmt_num(r["reference"], 6), fmt_num(r["probability"], 6), fmt_num(r["error"], 3),
               "yes" if r["bar_holds"] else "**no**", r["reliability"],
               (r["reliability_reason"] or "")[:60]]
-             for r in doc["rows"] if r["reliability"] != "ok" or r["fallback_from"]]
+             for r in doc["rows"]
+             if r["reliability"] != "ok" or r["fallback_from"] or not r["bar_holds"]]
     R.add(table(["case", "d", "asked", "estimator", "fallback from", "reference", "estimate",
                  "error", "bar holds", "reliability", "reason"], trows))
     R.add()
@@ -1168,11 +1188,15 @@ def section_samplers(R, suites):
             continue
         m = s.median(n)
         extra = ", ".join(f"{k} {fmt_num(m[k])}" for k in (
-            "newton_iterations", "rel_error_reported", "rel_error_actual_max", "warm_converged")
+            "newton_iterations", "samples", "rel_error_reported", "rel_error_actual_max",
+            "unreliable_fraction", "warm_converged")
             if k in m)
-        rows.append((f"`{n}`", fmt_us(s.us(n)), f"{100 * s.cv(n):.1f} %" if s.cv(n) else "–", extra))
+        rows.append((f"`{n}`" + remeasured_note(s, n), fmt_us(s.us(n)),
+                     f"{100 * s.cv(n):.1f} %" if s.cv(n) else "–", extra))
     if rows:
-        R.add("Tilting set-up, the 1e-20 tail estimate and warm starts (median time; counters):")
+        R.add("Tilting set-up, the 1e-20 tail estimate (Monte Carlo proposals; the `Qmc` rows: "
+              "randomised QMC, 24 shifts of a lattice rule, TiltingOptions::qmc) and warm "
+              "starts (median time; counters):")
         R.add()
         R.add(table(["benchmark", "time", "cv", "counters"], rows))
         R.add()
