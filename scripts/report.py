@@ -352,6 +352,10 @@ def section_targets(R, suites, ext):
                      f"median ×{r['median_speed_ratio_cpu']:.3g} (min ×{r['min_speed_ratio_cpu']:.3g}"
                      f", max ×{r['max_speed_ratio_cpu']:.3g}) CPU time over {len(r['rows'])} runs",
                      verdict(r["median_speed_ratio_cpu"] >= 10)))
+        rows.append(("#13 genz ≥ 3× faster than mvtnorm::pmvnorm, m > d, equal requested error",
+                     "scripts/compare_estimators",
+                     f"median ×{r['median_speed_ratio_cpu']:.3g} CPU time over {len(r['rows'])} runs",
+                     verdict(r["median_speed_ratio_cpu"] >= 3)))
     c = suites.get("censored")
     if c:
         for lat in ("fresh", "amortised"):
