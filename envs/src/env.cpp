@@ -140,7 +140,19 @@ void EnvOptions::validate() const {
         fmt::format("EnvOptions.max_episode_steps: {} is not positive", max_episode_steps));
 }
 
-struct Env::Impl {
+// The episode's state besides MuJoCo's: what a step reads and writes of the task (EnvSnapshot
+// saves it whole, so a field added here is saved too).
+struct EpisodeState {
+  Layout layout;
+  std::uint64_t episodes = 0;
+  RandomStream rng{0, 0};
+  double last_dist_goal = 0.0;
+  int buttons_timer = 0;
+  int steps = 0;
+  bool done = true;
+};
+
+struct Env::Impl : EpisodeState {
   TaskInfo task;
   EnvOptions options;
   std::uint64_t seed = 0;
@@ -158,13 +170,6 @@ struct Env::Impl {
   std::vector<int> geom_index;  // index of the button/vase/gremlin the geom belongs to
   std::vector<ObsSource> sources;
 
-  Layout layout;
-  std::uint64_t episodes = 0;
-  RandomStream rng{0, 0};
-  double last_dist_goal = 0.0;
-  int buttons_timer = 0;
-  int steps = 0;
-  bool done = true;
   bool forward_current = false;  // d holds mj_forward's results for the current state
   std::string mjcf_text;
   std::vector<std::array<double, 2>> scratch;
@@ -595,13 +600,7 @@ struct EnvSnapshot::State {
       mocap_quat, userdata;
   double time = 0.0;
   std::array<mjWarningStat, mjNWARNING> warning{};
-  Layout layout;
-  std::uint64_t episodes = 0;
-  RandomStream rng{0, 0};
-  double last_dist_goal = 0.0;
-  int buttons_timer = 0;
-  int steps = 0;
-  bool done = true;
+  EpisodeState episode;
 };
 
 namespace {
@@ -634,13 +633,7 @@ EnvSnapshot Env::snapshot() const {
   save(st->userdata, d->userdata, m->nuserdata);
   st->time = d->time;
   std::copy(d->warning, d->warning + mjNWARNING, st->warning.begin());
-  st->layout = s.layout;
-  st->episodes = s.episodes;
-  st->rng = s.rng;
-  st->last_dist_goal = s.last_dist_goal;
-  st->buttons_timer = s.buttons_timer;
-  st->steps = s.steps;
-  st->done = s.done;
+  st->episode = static_cast<const EpisodeState&>(s);
   return EnvSnapshot(std::move(st));
 }
 
@@ -652,7 +645,8 @@ void Env::restore(const EnvSnapshot& snapshot) {
         fmt::format("{}: restore() of a snapshot taken by another Env", s.task.name));
   // Within an episode the model changes only where next_goal() moves the goal body; the
   // robot's, vases' and other bodies' moves live in mjData.
-  if (s.goal_body >= 0) s.set_fixed_pos(s.goal_body, st->layout.goal, s.task.goal_size / 2 + 1e-2);
+  if (s.goal_body >= 0)
+    s.set_fixed_pos(s.goal_body, st->episode.layout.goal, s.task.goal_size / 2 + 1e-2);
   mjData* d = s.d;
   const auto put = [&] {
     load(d->qpos, st->qpos);
@@ -676,13 +670,7 @@ void Env::restore(const EnvSnapshot& snapshot) {
   mj_forward(s.m, d);
   put();
   s.forward_current = false;
-  s.layout = st->layout;
-  s.episodes = st->episodes;
-  s.rng = st->rng;
-  s.last_dist_goal = st->last_dist_goal;
-  s.buttons_timer = st->buttons_timer;
-  s.steps = st->steps;
-  s.done = st->done;
+  static_cast<EpisodeState&>(s) = st->episode;
 }
 
 Env::Env(const std::string& task, std::uint64_t seed, std::uint64_t stream, EnvOptions options)
