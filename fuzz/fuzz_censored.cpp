@@ -41,9 +41,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   o.seed = in.ConsumeIntegral<std::uint32_t>();
   o.time_limit_ms = 20.0;
   o.walk.tree.node_budget = 2000;
+  // The tree's mass estimates are not under the time limit: at the default 20 000 points a
+  // d = 3 tilting estimate per node took most of an input's time (592 ms for one corpus file under
+  // ASan). 500 points keep the same code paths; no property checked here depends on the count.
+  o.walk.tree.estimator_options.samples = 500;
   o.max_proposals = 20000;
   o.threads = 1;
-  if (mode == SamplingMode::kAuto) o.auto_rejection_draws = in.ConsumeIntegralInRange<int>(0, 8);
+  // auto: the rejection stage's k from the input, the CLI's default (kAutoByWork, reproducible
+  // from the seed) included; kAutoOnline is left out because it depends on measured time.
+  if (mode == SamplingMode::kAuto) {
+    const int k = in.ConsumeIntegralInRange<int>(-1, 64);
+    o.auto_rejection_draws = k < 0 ? CensoredSamplerOptions::kAutoByWork : k;
+  }
   CensoredSampler sampler(*q, o);
   const ActionReport r = sampler.sample(0);
   const std::string what = std::string(to_string(mode)) + " " + std::string(to_string(r.source));

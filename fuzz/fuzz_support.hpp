@@ -15,6 +15,7 @@
 #include <fstream>
 #include <optional>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include "constellation/error.hpp"
@@ -33,13 +34,25 @@ namespace constellation::fuzz {
     if (!(cond)) ::constellation::fuzz::fail(#cond __VA_OPT__(, ) __VA_ARGS__); \
   } while (0)
 
-// The input written to one file per process (the loaders take paths, as the CLI does).
-// Lives in $TMPDIR (default /tmp), named by the process id so that parallel jobs do not collide.
+// The directory of the input file: $TMPDIR if set, else /dev/shm (memory) if present, else /tmp.
+// Not /tmp by default: rewriting one file per input on the disk-backed /tmp (ext4) blocked about
+// once per input (3 361 voluntary context switches in 3 000 inputs of fuzz_network_json, 12.4 s;
+// on /dev/shm 17 and 2.5 s), which made the reader targets five times slower.
+inline std::filesystem::path input_directory() {
+  const char* tmp = std::getenv("TMPDIR");
+  if (tmp && *tmp) return tmp;
+  std::error_code ec;
+  if (std::filesystem::is_directory("/dev/shm", ec)) return "/dev/shm";
+  return "/tmp";
+}
+
+// The input written to one file per process (the loaders take paths, as the CLI does), in
+// input_directory(), named by the process id so that parallel jobs do not collide.
 inline std::filesystem::path write_input(const std::uint8_t* data, std::size_t size,
                                          const std::string& extension) {
-  const char* tmp = std::getenv("TMPDIR");
-  const std::filesystem::path p = std::filesystem::path(tmp && *tmp ? tmp : "/tmp") /
-                                  ("constellation-fuzz-" + std::to_string(::getpid()) + extension);
+  static const std::filesystem::path dir = input_directory();
+  const std::filesystem::path p =
+      dir / ("constellation-fuzz-" + std::to_string(::getpid()) + extension);
   std::ofstream out(p, std::ios::binary | std::ios::trunc);
   out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   return p;
