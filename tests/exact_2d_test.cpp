@@ -428,3 +428,32 @@ TEST_CASE("exact_3d_by_slices: a leaf's safe part with thin end slices stays che
   // Tilting with 2·10⁶ samples (seed 20261213, stream 1): 4.02195335e-8 ± 1.28e-11.
   CHECK(std::abs(e.probability - 4.0219533471504304e-08) <= 5 * 1.28e-11);
 }
+
+TEST_CASE("fuzz finding: a polygon ~1e10 sigma out under a tiny covariance (log-quadrature)",
+          "[exact_2d]") {
+  // fuzz_mass: σ = 2.4e-4 and 3.1e-5, the region's nearest point ~9e9 σ away, so that the
+  // log-integrand is ~-4e19 and its rounding (~1e4) overflowed exp(f − M): p and log p were +∞.
+  Eigen::MatrixXd A(3, 2);
+  A << 1.0, -0.02790069580078125,  //
+      0.0008609294891357422, 0.0,  //
+      -0.0008609294891357422, -0.0;
+  const Eigen::VectorXd b =
+      (Eigen::VectorXd(3) << 0.003505229949951172, 14.4130859375, -6.66845703125).finished();
+  const Eigen::Vector2d mean(6.66845703125, -0.00010734051465988159);
+  const Eigen::Vector2d var(5.996979357547616e-08, 9.313225746154785e-10);
+  const Gaussian g(mean, var.asDiagonal().toDenseMatrix());
+  const MassEstimate e = mass(g, upper_rows(A, b));
+  CAPTURE(e.probability, e.log_probability, e.path);
+  REQUIRE(e.status == MassStatus::kOk);
+  CHECK(e.probability >= 0.0);
+  CHECK(e.probability <= 1.0);
+  CHECK(e.error >= 0.0);
+  // The nearest point is the vertex x₁ = 6.668…/8.609e-4, x₂ = (x₁ − b₀)/0.0279: log p is
+  // −d²/2 up to O(log d), far inside a relative 1e-9.
+  const double x1 = 6.66845703125 / 0.0008609294891357422;
+  const double x2 = (x1 - 0.003505229949951172) / 0.02790069580078125;
+  const double z1 = (x1 - mean[0]) / std::sqrt(var[0]), z2 = (x2 - mean[1]) / std::sqrt(var[1]);
+  const double log_tail = -0.5 * (z1 * z1 + z2 * z2);
+  REQUIRE(log_tail < -1e19);
+  CHECK(std::abs(e.log_probability - log_tail) <= 1e-9 * std::abs(log_tail));
+}

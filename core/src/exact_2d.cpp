@@ -591,6 +591,16 @@ MassEstimate log_quadrature_mass(const HalfPlanes& hp, const Edges& edges,
     est.status = MassStatus::kEmpty;
     return est;
   }
+  if (!std::isfinite(integral) || M + std::log(integral) > 0.0) {
+    // Far out (|M| beyond ~1e15: a polygon ~1e10 σ away under a tiny covariance), f(t) − M is
+    // rounding noise of size |M|·ε and exp() of it overflowed. log p is M to that same absolute
+    // precision, far inside double's relative precision of M; p itself underflows to 0.
+    est.log_probability = std::min(M, 0.0);
+    est.probability = std::exp(est.log_probability);
+    est.relative_error = kInf;
+    est.error = est.probability;
+    return est;
+  }
   est.log_probability = M + std::log(integral);
   est.probability = std::exp(est.log_probability);
   est.relative_error = std::max(error / integral, 4.0 * kEps * pieces);
