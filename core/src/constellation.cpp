@@ -360,6 +360,48 @@ ExpandResult Constellation::expand(NodeId id, SampleCounters* counters) {
   return r;
 }
 
+// The two children of a split of node `id` at neuron j of `layer`: each is added, bounded and
+// classified; the node becomes a split node (safe nodes stay safe).
+void Constellation::add_split_children(NodeId id, StepReluResult& r, int layer, int j, bool safe,
+                                       SampleCounters& c, ExpandResult& result) {
+  // References into nodes_ are re-fetched after each push.
+  const double lo = node(id).cost_lower, hi = node(id).cost_upper;
+  const std::array<std::pair<char, Star*>, 2> sides = {{{'1', &*r.active}, {'0', &*r.inactive}}};
+  for (int k = 0; k < 2; ++k) {
+    Node child;
+    child.parent = id;
+    child.branch = sides[k].first;
+    child.depth = node(id).depth + 1;
+    child.key = derive_stream(StreamPurpose::kGeneric, node(id).key,
+                              static_cast<std::uint64_t>(sides[k].first));
+    child.cost_lower = lo;  // refined by the child's own bounds unless inherited safe
+    child.cost_upper = hi;
+    const NodeId cid = add_node(std::move(child));
+    ++c.nodes_expanded;
+    nodes_[static_cast<std::size_t>(id)].children[static_cast<std::size_t>(k)] = cid;
+    evaluate_star_node(cid, *sides[k].second, node(id).warm.get(), safe, c);
+    if (!safe) {
+      // A child's bounds are those of its own star, intersected with the parent's (both
+      // sound; the intersection is never looser).
+      Node& cn = nodes_[static_cast<std::size_t>(cid)];
+      cn.cost_lower = std::max(cn.cost_lower, lo);
+      cn.cost_upper = std::min(cn.cost_upper, hi);
+      if (!cn.leaf && cn.status == NodeStatus::kUnexpanded && cn.cost_upper <= limit_) {
+        cn.status = NodeStatus::kSafe;
+      } else if (!cn.leaf && cn.status == NodeStatus::kUnexpanded && cn.cost_lower > limit_) {
+        cn.status = NodeStatus::kUnsafe;
+        cn.star.reset();
+      }
+    }
+    set_frontier_numbers(nodes_[static_cast<std::size_t>(cid)]);
+    if (node(cid).dead()) result.found_dead = true;
+  }
+  Node& n = nodes_[static_cast<std::size_t>(id)];
+  n.status = safe ? NodeStatus::kSafe : NodeStatus::kSplit;
+  n.split_layer = layer;
+  n.split_neuron = j;
+}
+
 ExpandResult Constellation::expand_star(NodeId id, SampleCounters& c) {
   ExpandResult result{ExpandStatus::kExpanded};
   Star s = std::move(*nodes_[static_cast<std::size_t>(id)].star);
@@ -448,44 +490,7 @@ ExpandResult Constellation::expand_star(NodeId id, SampleCounters& c) {
     }
     StepReluResult r = relu_children(*net_, s, j, decided);
     if (r.active && r.inactive) {
-      // Two children: build them (references into nodes_ are re-fetched after each push).
-      const int layer = s.layer();
-      const double lo = node(id).cost_lower, hi = node(id).cost_upper;
-      const std::array<std::pair<char, Star*>, 2> sides = {
-          {{'1', &*r.active}, {'0', &*r.inactive}}};
-      for (int k = 0; k < 2; ++k) {
-        Node child;
-        child.parent = id;
-        child.branch = sides[k].first;
-        child.depth = node(id).depth + 1;
-        child.key = derive_stream(StreamPurpose::kGeneric, node(id).key,
-                                  static_cast<std::uint64_t>(sides[k].first));
-        child.cost_lower = lo;  // refined by the child's own bounds unless inherited safe
-        child.cost_upper = hi;
-        const NodeId cid = add_node(std::move(child));
-        ++c.nodes_expanded;
-        nodes_[static_cast<std::size_t>(id)].children[static_cast<std::size_t>(k)] = cid;
-        evaluate_star_node(cid, *sides[k].second, node(id).warm.get(), safe, c);
-        if (!safe) {
-          // A child's bounds are those of its own star, intersected with the parent's (both
-          // sound; the intersection is never looser).
-          Node& cn = nodes_[static_cast<std::size_t>(cid)];
-          cn.cost_lower = std::max(cn.cost_lower, lo);
-          cn.cost_upper = std::min(cn.cost_upper, hi);
-          if (!cn.leaf && cn.status == NodeStatus::kUnexpanded && cn.cost_upper <= limit_) {
-            cn.status = NodeStatus::kSafe;
-          } else if (!cn.leaf && cn.status == NodeStatus::kUnexpanded && cn.cost_lower > limit_) {
-            cn.status = NodeStatus::kUnsafe;
-            cn.star.reset();
-          }
-        }
-        set_frontier_numbers(nodes_[static_cast<std::size_t>(cid)]);
-        if (node(cid).dead()) result.found_dead = true;
-      }
-      Node& n = nodes_[static_cast<std::size_t>(id)];
-      n.status = safe ? NodeStatus::kSafe : NodeStatus::kSplit;
-      n.split_layer = layer;
-      n.split_neuron = j;
+      add_split_children(id, r, s.layer(), j, safe, c, result);
       return result;
     }
     nodes_[static_cast<std::size_t>(id)].status = NodeStatus::kDead;  // the oracle found P empty

@@ -331,6 +331,8 @@ class Constellation {
   void set_frontier_numbers(Node& n) const;
   void propagate(NodeId from);
   ExpandResult expand_star(NodeId id, SampleCounters& c);
+  void add_split_children(NodeId id, StepReluResult& r, int layer, int j, bool safe,
+                          SampleCounters& c, ExpandResult& result);
   ExpandResult split_leaf(NodeId id, SampleCounters& c);
 
   std::shared_ptr<const Network> net_;
