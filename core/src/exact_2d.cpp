@@ -548,18 +548,14 @@ struct SectionIntegrand {
   }
 };
 
-MassEstimate log_quadrature_mass(const HalfPlanes& hp, const Edges& edges,
-                                 const PolygonInfo& info) {
-  SectionIntegrand f{&hp, 1.0, 0.0, 0.0, 1.0};
-  if (info.distance > 0.0) {
-    f.ux = info.px / info.distance;
-    f.uy = info.py / info.distance;
-    f.wx = -f.uy;
-    f.wy = f.ux;
-  }
-  // Extent in t and the vertices' t (where the cross-section changes its bounding lines).
-  double t_lo = kInf, t_hi = -kInf;
-  std::vector<double> breaks;
+// The polygon's extent [t_lo, t_hi] along u and the break points of the integrand in t: the
+// vertices (where the cross-section changes its bounding lines) and the steep steps of nearly
+// perpendicular edges.
+void section_extent_and_breaks(const HalfPlanes& hp, const Edges& edges, const SectionIntegrand& f,
+                               double& t_lo, double& t_hi, std::vector<double>& breaks) {
+  t_lo = kInf;
+  t_hi = -kInf;
+  breaks.clear();
   breaks.reserve(static_cast<std::size_t>(2 * edges.size()) + 4);
   for (int e = 0; e < edges.size(); ++e) {
     const Edge& ed = edges[e];
@@ -596,6 +592,40 @@ MassEstimate log_quadrature_mass(const HalfPlanes& hp, const Edges& edges,
       }
     }
   }
+}
+
+// The sorted pieces [lo, hi] cut at the break points inside it.
+std::vector<double> quadrature_pieces(double lo, double hi, const std::vector<double>& breaks) {
+  std::vector<double> pts{lo, hi};
+  for (double t : breaks)
+    if (t > lo && t < hi) pts.push_back(t);
+  std::sort(pts.begin(), pts.end());
+  // Vertices computed from two different edges differ by rounding: merge break points closer
+  // than 1e-10 (a piece of that width contributes below 1e-10 of the peak and would only
+  // send the adaptive rule to its maximum depth on a rounding-size jump).
+  std::vector<double> merged{pts.front()};
+  for (std::size_t i = 1; i < pts.size(); ++i)
+    if (pts[i] - merged.back() > 1e-10 * (1.0 + std::abs(pts[i]))) merged.push_back(pts[i]);
+  if (merged.size() > 1)
+    merged.back() = pts.back();
+  else
+    merged.push_back(pts.back());
+  return merged;
+}
+
+MassEstimate log_quadrature_mass(const HalfPlanes& hp, const Edges& edges,
+                                 const PolygonInfo& info) {
+  SectionIntegrand f{&hp, 1.0, 0.0, 0.0, 1.0};
+  if (info.distance > 0.0) {
+    f.ux = info.px / info.distance;
+    f.uy = info.py / info.distance;
+    f.wx = -f.uy;
+    f.wy = f.ux;
+  }
+  // Extent in t and the integrand's break points.
+  double t_lo, t_hi;
+  std::vector<double> breaks;
+  section_extent_and_breaks(hp, edges, f, t_lo, t_hi, breaks);
   if (info.distance > 0.0) t_lo = std::max(t_lo, info.distance);
   // Golden-section search for the maximum of the concave log-integrand. When the origin is
   // outside, the polygon lies in t ≥ distance and φ falls by e^{-800} within 40 units of it;
@@ -626,21 +656,7 @@ MassEstimate log_quadrature_mass(const HalfPlanes& hp, const Edges& edges,
   const double t_cut = std::sqrt(2.0 * std::max(0.0, 750.0 - M - 0.9189385332046727));
   const double lo = std::max(t_lo, -t_cut), hi = std::min(t_hi, t_cut);
   breaks.push_back(t_star);
-  std::vector<double> pts{lo, hi};
-  for (double t : breaks)
-    if (t > lo && t < hi) pts.push_back(t);
-  std::sort(pts.begin(), pts.end());
-  // Vertices computed from two different edges differ by rounding: merge break points closer
-  // than 1e-10 (a piece of that width contributes below 1e-10 of the peak and would only
-  // send the adaptive rule to its maximum depth on a rounding-size jump).
-  std::vector<double> merged{pts.front()};
-  for (std::size_t i = 1; i < pts.size(); ++i)
-    if (pts[i] - merged.back() > 1e-10 * (1.0 + std::abs(pts[i]))) merged.push_back(pts[i]);
-  if (merged.size() > 1)
-    merged.back() = pts.back();
-  else
-    merged.push_back(pts.back());
-  pts.swap(merged);
+  const std::vector<double> pts = quadrature_pieces(lo, hi, breaks);
   // Adaptive Gauss–Kronrod over the pieces (adaptive_quadrature.hpp: Boost's own adaptive
   // driver ran to its depth limit on pieces narrower than ≈ 1e-4).
   const QuadratureResult q =
