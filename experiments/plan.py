@@ -12,8 +12,8 @@ most per CPU hour: the nonlinear layer with the least-cost no-safe-action fallba
 ours: where the root is proven dead the candidate of least predicted cost is executed instead of
 the policy's draw), Table 1's Car and Doggo rows (unconstrained PPO on CarGoal1, DoggoGoal1, seed
 0), none and nonlinear on PointGoal1 seed 1 and on PointButton1 and PointGoal2 seed 0 (the
-paper's claim on Figure 1's three tasks), then the other variants of seeds 1 and 2 and of the two
-other tasks, then the Car and Doggo data runs of seeds 1 and 2. The default plan's five runs are its first part (they are
+paper's claim on Figure 1's three tasks), then the other variants of the two other tasks and of
+seeds 1 and 2, then the Car and Doggo data runs of seeds 1 and 2. The default plan's five runs are its first part (they are
 skipped when finished), so `--extended` only adds shards.
 
 --full: 10M steps per run (500 epochs) on PointGoal1, PointGoal2, PointButton1 for none, linear,
@@ -63,8 +63,10 @@ def extended_plan(epochs: int = DEFAULT_EPOCHS) -> list[dict]:
     # other tasks; then the rest of the seeds and variants
     pairs = [("PointGoal1", 1), ("PointButton1", 0), ("PointGoal2", 0)]
     plan += [run_spec(task, layer, seed, epochs) for task, seed in pairs for layer in ("none", "nonlinear")]
-    rest = [dict(p, seed=seed) for seed in (1, 2) for p in default_plan(epochs)]
-    rest += [dict(p, task=task) for task in ("PointButton1", "PointGoal2") for p in default_plan(epochs)]
+    # Figure 1's other two tasks get their remaining layers (linear, censored, PPO-Lagrangian)
+    # before PointGoal1 gets more seeds: a band needs a curve first
+    rest = [dict(p, task=task) for task in ("PointButton1", "PointGoal2") for p in default_plan(epochs)]
+    rest += [dict(p, seed=seed) for seed in (1, 2) for p in default_plan(epochs)]
     head = {_key(p) for p in plan}
     plan += [p for p in rest if _key(p) not in head]
     for seed in (1, 2):
