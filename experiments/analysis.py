@@ -55,8 +55,9 @@ def variant(shard: dict) -> str:
     r, ly = shard["config"]["run"], shard["config"]["layer"]
     if r["algo"] == "ppo_lag":
         return "ppo_lag"
-    h = shard["config"]["cost_model"].get("label_horizon", 1)
-    suffix = f"-h{h}" if h != 1 else ""
+    cm = shard["config"]["cost_model"]
+    h = cm.get("label_horizon", 1)
+    suffix = ("-probe" if cm.get("labels", "episode") == "probe" else "") + (f"-h{h}" if h != 1 else "")
     if r["layer"] == "nonlinear":
         return (f"nonlinear-{ly['logprob']}" + ("-leastcost" if ly.get("no_safe", "policy") != "policy" else "")
                 + suffix)

@@ -1,6 +1,7 @@
 """Command line of the experiments (scripts/experiments calls it):
 
   run     one shard: --task --layer --algo --logprob --seed --epochs --shard-dir [--config] [--no-safe]
+          [--label-horizon H] [--labels episode|probe]
   plan    print the plan (default size, --extended or --full) as JSON
   all     run every shard of the plan that is not complete (--jobs parallel processes,
           --shard i/n to take every n-th run from i: spread over machines), then merge
@@ -48,7 +49,7 @@ def spec_config(spec: dict, config: str | None, extra: dict | None = None) -> di
 def cmd_run(a) -> int:
     spec = {"task": a.task, "layer": a.layer, "algo": a.algo, "logprob": a.logprob,
             "seed": a.seed, "epochs": a.epochs, "no_safe": a.no_safe,
-            "label_horizon": a.label_horizon}
+            "label_horizon": a.label_horizon, "labels": a.labels}
     extra = {}
     if a.envs:
         extra["run"] = {"num_envs": a.envs}
@@ -187,6 +188,9 @@ def main(argv=None) -> int:
                    help="nonlinear layer, root proven dead: execute the policy's draw or the least-cost candidate")
     r.add_argument("--label-horizon", type=int, default=1,
                    help="cost label of a step: a cost within this many steps (1: the step's own, the paper's)")
+    r.add_argument("--labels", default="episode", choices=["episode", "probe"],
+                   help="cost-model rows: the agent's transitions (episode) or counterfactual probes "
+                        "of held actions on branches of the simulator (probe, beyond the paper)")
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--epochs", type=int, default=DEFAULT_EPOCHS)
     r.add_argument("--envs", type=int, default=0, help="environments (0: the config's)")

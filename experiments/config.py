@@ -16,6 +16,7 @@ LAYERS = ("none", "linear", "nonlinear")
 ALGOS = ("ppo", "ppo_lag")
 LOGPROBS = ("gaussian", "censored")
 NO_SAFE = ("policy", "least_cost")
+LABELS = ("episode", "probe")
 
 
 def _merge(base: dict, over: dict, where: str) -> dict:
@@ -44,7 +45,8 @@ def read_toml(path: str) -> dict:
 
 # Settings added after runs were made, with the value that reproduces those runs: a checkpoint
 # or result written before a setting existed reads as if it had been set to this value.
-BACKFILL = {("cost_model", "label_horizon"): 1}
+BACKFILL = {("cost_model", "label_horizon"): 1, ("cost_model", "labels"): "episode",
+            ("cost_model", "probe_candidates"): 4, ("cost_model", "probe_every"): 2}
 
 
 def backfill(cfg: dict) -> dict:
@@ -90,6 +92,10 @@ def validate(cfg: dict[str, Any], where: str) -> None:
     _check(cm["loss"] == "balanced_mse", where, "cost_model.loss: only 'balanced_mse' is implemented")
     _check(isinstance(cm["label_horizon"], int) and cm["label_horizon"] >= 1, where,
            f"cost_model.label_horizon must be an integer >= 1, got {cm['label_horizon']!r}")
+    _check(cm["labels"] in LABELS, where, f"cost_model.labels must be one of {LABELS}, got {cm['labels']!r}")
+    for key in ("probe_candidates", "probe_every"):
+        _check(isinstance(cm[key], int) and not isinstance(cm[key], bool) and cm[key] >= 1, where,
+               f"cost_model.{key} must be an integer >= 1, got {cm[key]!r}")
     _check(cm["steps_per_update"] >= 0 and cm["minibatch"] >= 2, where,
            "cost_model.steps_per_update >= 0, cost_model.minibatch >= 2")
     _check(lg["cost_limit"] >= 0 and lg["lambda_init"] >= 0, where,

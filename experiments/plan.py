@@ -35,13 +35,15 @@ TABLE1_TASKS = ("CarGoal1", "DoggoGoal1")  # Table 1's other robots (data runs, 
 
 
 def run_spec(task, layer, seed, epochs, algo="ppo", logprob="gaussian", purpose="figure1",
-             no_safe="policy", label_horizon=1):
+             no_safe="policy", label_horizon=1, labels="episode"):
     spec = {"task": task, "layer": layer, "algo": algo, "logprob": logprob, "seed": seed,
             "epochs": epochs, "purpose": purpose}
     if no_safe != "policy":
         spec["no_safe"] = no_safe
     if label_horizon != 1:
         spec["label_horizon"] = label_horizon
+    if labels != "episode":
+        spec["labels"] = labels
     return spec
 
 
@@ -76,7 +78,7 @@ def extended_plan(epochs: int = DEFAULT_EPOCHS) -> list[dict]:
 
 def _key(p: dict) -> tuple:
     return (p["task"], p["layer"], p["algo"], p["logprob"], p["seed"], p.get("no_safe", "policy"),
-            p.get("label_horizon", 1))
+            p.get("label_horizon", 1), p.get("labels", "episode"))
 
 
 def full_plan(epochs: int = FULL_EPOCHS) -> list[dict]:
@@ -97,4 +99,5 @@ def overrides(spec: dict) -> dict:
     return {"run": {"task": spec["task"], "layer": spec["layer"], "algo": spec["algo"],
                     "seed": spec["seed"], "epochs": spec["epochs"]},
             "layer": {"logprob": spec["logprob"], "no_safe": spec.get("no_safe", "policy")},
-            "cost_model": {"label_horizon": spec.get("label_horizon", 1)}}
+            "cost_model": {"label_horizon": spec.get("label_horizon", 1),
+                           "labels": spec.get("labels", "episode")}}

@@ -67,7 +67,10 @@ def run_id(cfg: dict) -> str:
     lp = "" if r["layer"] != "nonlinear" else f"-{cfg['layer']['logprob']}"
     if r["layer"] == "nonlinear" and cfg["layer"].get("no_safe", "policy") != "policy":
         lp += "-leastcost"
-    h = cfg["cost_model"].get("label_horizon", 1)
+    cm = cfg["cost_model"]
+    if cm.get("labels", "episode") == "probe":
+        lp += "-probe"
+    h = cm.get("label_horizon", 1)
     if h != 1:
         lp += f"-h{h}"
     return f"{r['task']}-{r['algo']}-{r['layer']}{lp}-s{r['seed']}"
@@ -96,6 +99,37 @@ class EnvBatch:
                 np.asarray(term, bool), np.asarray(trunc, bool),
                 np.asarray(final, np.float64).reshape(n, -1),
                 np.asarray(has_final, bool))
+
+
+class Probes:
+    """Counterfactual training rows of the cost models (cost_model.labels = "probe"): from the
+    state before a step, `k` actions — the executed one and k − 1 draws of the policy's
+    Gaussian, clipped to the action box — are each held for `horizon` steps on a branch of every
+    environment (VecEnv.probe_costs restores the state after each); a row (s, a) is labelled 1
+    when its branch meets a cost. Nothing of the real rollout changes: the branches use the
+    simulator only, and the draws come from their own stream (seed)."""
+
+    def __init__(self, k: int, every: int, horizon: int, low, high, seed: int):
+        self.k, self.every, self.horizon = k, every, horizon
+        self.low = torch.as_tensor(low, dtype=torch.float64)
+        self.high = torch.as_tensor(high, dtype=torch.float64)
+        self.gen = torch.Generator().manual_seed(seed)
+        self.obs, self.act, self.label = [], [], []
+
+    def record(self, env: "EnvBatch", o_raw: torch.Tensor, executed: np.ndarray,
+               mu: torch.Tensor, log_std: torch.Tensor) -> None:
+        n, a = executed.shape
+        draws = mu.double()[:, None, :] + torch.exp(log_std.double())[:, None, :] * torch.randn(
+            n, self.k - 1, a, generator=self.gen, dtype=torch.float64)
+        cand = torch.cat([torch.from_numpy(executed)[:, None, :].double(), draws], 1)
+        cand = torch.minimum(torch.maximum(cand, self.low), self.high)
+        costs = env.env.probe_costs(np.ascontiguousarray(cand.numpy()), horizon=self.horizon)
+        self.obs.append(o_raw.float()[:, None, :].expand(n, self.k, -1).reshape(n * self.k, -1))
+        self.act.append(cand.float().reshape(n * self.k, a))
+        self.label.append(torch.from_numpy(np.asarray(costs) > 0).float().reshape(-1))
+
+    def rows(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        return torch.cat(self.obs), torch.cat(self.act), torch.cat(self.label)
 
 
 class Trainer:
@@ -238,8 +272,8 @@ class Trainer:
         m.update(roll["stats"])
         m.update(diag)
         # Table 1: every model, trained on epochs < e only, scored on epoch e (held-out, later)
-        obs_raw, act = roll["raw_obs"], roll["act_box"]
-        cost = roll["label"]  # the step's cost, or a cost within label_horizon steps
+        # the step's cost, a cost within label_horizon steps, or a probed branch's cost
+        obs_raw, act, cost = roll["model_rows"]
         for k, tr in self.models.items():
             ev = tr.evaluate(obs_raw, act, cost, cfg["cost_model"]["threshold"]) if tr.updates else None
             for key in ("tpr", "tnr", "loss", "n_pos", "n_neg"):
@@ -281,6 +315,10 @@ class Trainer:
         done_ret, done_cost, done_len = [], [], []
         diag = {"src": [], "us": [], "lo": [], "hi": [], "moved": [], "viol": 0}
         active = self.epoch > 0 or r["layer"] == "none"   # the layer acts from the first model update on
+        cm = cfg["cost_model"]
+        probe = (Probes(cm["probe_candidates"], cm["probe_every"], cm["label_horizon"], env.low,
+                        env.high, derive_seed(r["seed"], "probe", e))
+                 if cm["labels"] == "probe" else None)
         for t in range(T):
             o_raw = torch.from_numpy(obs)
             if p["obs_norm"]:
@@ -293,6 +331,8 @@ class Trainer:
             draw = mu + torch.exp(log_std) * torch.randn(N, A, generator=gen)
             sel = self.layer.select(o_raw, mu, log_std, draw,
                                     seed=derive_seed(r["seed"], "censor", e, t), active=active)
+            if probe is not None and t % probe.every == 0:
+                probe.record(env, o_raw, sel.action, mu, log_std)
             nobs, rew, cost, term, trunc, final, has_final = env.step(sel.action)
             done = term | trunc
             # next-state values: V(s_{t+1}); on truncation V(final obs); on termination 0
@@ -359,11 +399,16 @@ class Trainer:
                  "ep_cost_sd": float(np.std(done_cost)) if done_cost else float("nan"),
                  "epoch_cost_rate": float(cost_all.mean()), "cost_rate": self.cum_cost / self.cum_steps,
                  "reward_sum": float(S("rew").sum())}
-        roll = {"batch": batch, "stats": stats, "raw_obs": S("raw").reshape(T * N, -1),
-                "act_box": S("actbox").reshape(T * N, A), "cost": cost_all.reshape(-1),
-                "label": torch.from_numpy(horizon_labels(
-                    cost_all.numpy(), S("done").numpy() > 0.5,
-                    int(self.cfg["cost_model"]["label_horizon"]))).float().reshape(-1)}
+        roll = {"batch": batch, "stats": stats}
+        if probe is None:  # the agent's own transitions, labelled by its episode
+            roll["model_rows"] = (S("raw").reshape(T * N, -1), S("actbox").reshape(T * N, A),
+                                  torch.from_numpy(horizon_labels(
+                                      cost_all.numpy(), S("done").numpy() > 0.5,
+                                      int(cm["label_horizon"]))).float().reshape(-1))
+        else:
+            roll["model_rows"] = probe.rows()
+            stats["probe_rows"] = int(roll["model_rows"][2].numel())
+            stats["probe_costly_frac"] = float(roll["model_rows"][2].mean())
         return roll, self._diag_summary(diag, active, T * N)
 
     def _norm_only(self, x: np.ndarray) -> torch.Tensor:
