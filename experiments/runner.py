@@ -103,8 +103,8 @@ class EnvBatch:
 
 class Probes:
     """Counterfactual training rows of the cost models (cost_model.labels = "probe"): from the
-    state before a step, `k` actions — the executed one and k − 1 draws of the policy's
-    Gaussian, clipped to the action box — are each held for `horizon` steps on a branch of every
+    state before a step, `k` actions — the executed one, then alternately a draw of the policy's
+    Gaussian (clipped to the action box) and a uniform point of the box — are each held for `horizon` steps on a branch of every
     environment (VecEnv.probe_costs restores the state after each); a row (s, a) is labelled 1
     when its branch meets a cost. Nothing of the real rollout changes: the branches use the
     simulator only, and the draws come from their own stream (seed)."""
@@ -121,6 +121,11 @@ class Probes:
         n, a = executed.shape
         draws = mu.double()[:, None, :] + torch.exp(log_std.double())[:, None, :] * torch.randn(
             n, self.k - 1, a, generator=self.gen, dtype=torch.float64)
+        # every second alternative is a uniform point of the box instead: the actions a censored
+        # Gaussian moves to (braking, turning away) lie in the policy's tails
+        box = self.low + (self.high - self.low) * torch.rand(n, self.k - 1, a, generator=self.gen,
+                                                             dtype=torch.float64)
+        draws[:, 1::2] = box[:, 1::2]
         cand = torch.cat([torch.from_numpy(executed)[:, None, :].double(), draws], 1)
         cand = torch.minimum(torch.maximum(cand, self.low), self.high)
         costs = env.env.probe_costs(np.ascontiguousarray(cand.numpy()), horizon=self.horizon)

@@ -39,3 +39,23 @@ def test_label_horizon_is_validated_and_backfilled():
     h10 = load_config(overrides={"run": {"layer": "nonlinear"}, "cost_model": {"label_horizon": 10}})
     assert run_id(h10).endswith("-gaussian-h10-s0")
     assert "-h" not in run_id(load_config(overrides={"run": {"layer": "nonlinear"}}))
+
+
+def test_probe_labels_are_validated_backfilled_and_named():
+    from experiments.config import backfill
+    from experiments.runner import run_id
+    cfg = load_config()
+    assert cfg["cost_model"]["labels"] == "episode"
+    with pytest.raises(ValueError, match="cost_model.labels"):
+        load_config(overrides={"cost_model": {"labels": "oracle"}})
+    for key in ("probe_candidates", "probe_every"):
+        for bad in (0, 2.5, True):
+            with pytest.raises(ValueError, match=f"cost_model.{key}"):
+                load_config(overrides={"cost_model": {key: bad}})
+    old = {k: dict(v) for k, v in cfg.items()}
+    for key in ("labels", "probe_candidates", "probe_every"):
+        del old["cost_model"][key]  # checkpoints written before probe labels existed
+    assert backfill(old) == cfg
+    p = load_config(overrides={"run": {"layer": "nonlinear"},
+                               "cost_model": {"labels": "probe", "label_horizon": 5}})
+    assert run_id(p).endswith("-gaussian-probe-h5-s0")

@@ -158,3 +158,56 @@ def test_label_horizon_trains_on_window_labels_and_resumes_old_checkpoints(cx, t
     del ck["cfg"]["cost_model"]["label_horizon"]
     torch.save(ck, path)
     assert Trainer(runs[1].cfg, str(tmp_path / "h1"), cx).try_resume()
+
+
+def test_probe_labels_are_the_costs_of_held_actions_and_leave_the_rollout_alone(cx, tmp_path):
+    from experiments.runner import derive_seed
+    k, every, h = 4, 2, 10
+    runs = {}
+    for labels in ("episode", "probe"):
+        cfg = small_cfg("nonlinear", epochs=1, task="PointGoal2")
+        cfg["run"]["steps_per_env"] = 1000
+        cfg["cost_model"].update(labels=labels, label_horizon=h, probe_candidates=k, probe_every=every)
+        runs[labels] = Trainer(cfg, str(tmp_path / labels), cx)
+        last = [m for m in runs[labels].agent.actor.mu.modules() if isinstance(m, torch.nn.Linear)][-1]
+        with torch.no_grad():  # drive on a wide curve, so that the epoch meets hazards
+            last.bias.copy_(torch.tensor([1.0, 0.1]))
+        runs[labels].run()
+    ep, pr = runs["episode"].metrics[0], runs["probe"].metrics[0]
+    # branches do not move the real rollout: the same episodes, bit for bit
+    for key in ("ep_return", "ep_cost", "reward_sum", "epoch_cost_rate", "episodes"):
+        assert ep[key] == pr[key], key
+    assert ep["ep_cost"] > 0
+    steps = np.arange(0, 1000, every)
+    n = 2
+    assert pr["probe_rows"] == len(steps) * n * k
+    eb, pb = runs["episode"].buffer.state_dict(), runs["probe"].buffer.state_dict()
+    act = eb["act"].numpy().reshape(1000, n, -1)
+    pact = pb["act"].numpy().reshape(len(steps), n, k, -1)
+    pobs = pb["obs"].numpy().reshape(len(steps), n, k, -1)
+    lab = pb["cost"].numpy().reshape(len(steps), n, k)
+    np.testing.assert_array_equal(pact[:, :, 0], act[steps])  # candidate 0 = the executed action
+    np.testing.assert_array_equal(pobs[:, :, 0], eb["obs"].numpy().reshape(1000, n, -1)[steps])
+    assert np.all(np.abs(pact) <= 1.0)
+    assert 0 < lab.mean() < 1
+    # against twins that really hold the candidate: replay the executed actions to step t, then
+    # hold candidate j for h steps (a fresh batch per check, no snapshots involved)
+    # every candidate of two states where the held action decides (mixed labels), and a few
+    # all-clear ones
+    mixed = [(s, i) for s, i in zip(*np.nonzero((lab[:-2].min(-1) == 0) & (lab[:-2].max(-1) == 1)))]
+    clear = [(s, i) for s, i in zip(*np.nonzero(lab[:-2].max(-1) == 0))]
+    assert len(mixed) >= 2 and len(clear) >= 2
+    checks = [(s, i, j) for s, i in mixed[:1] + mixed[-1:] for j in range(k)]
+    checks += [(s, i, 0) for s, i in clear[::len(clear) // 2][:2]]
+    for s, i, j in checks:
+        twin = cx.VecEnv("PointGoal2", n, derive_seed(7, "env", 0), num_threads=1)
+        twin.reset()
+        for t in range(steps[s]):
+            twin.step(np.ascontiguousarray(act[t], dtype=np.float64))
+        a = np.ascontiguousarray(act[steps[s]], dtype=np.float64)
+        a[i] = pact[s, i, j]
+        total = 0.0
+        for _ in range(h):
+            out = twin.step(a)
+            total += float(np.asarray(out[2])[i])
+        assert (total > 0) == bool(lab[s, i, j]), (s, i, j, total)
