@@ -203,6 +203,7 @@ def plot_figure1(rows: list[dict], path: str) -> None:
     colours = {"none": "C0", "linear": "C3", "nonlinear-gaussian": "C2", "nonlinear-censored": "C4",
                "nonlinear-gaussian-leastcost": "C5", "nonlinear-gaussian-h10": "C6",
                "nonlinear-gaussian-h5": "C7", "nonlinear-gaussian-h20": "C8",
+               "nonlinear-gaussian-probe-h5": "C9", "nonlinear-gaussian-probe-h10": "k",
                "ppo_lag": "C1"}
     for i, task in enumerate(tasks):
         for j, (key, label) in enumerate((("ep_return", "episodic return"),

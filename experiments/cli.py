@@ -21,7 +21,7 @@ import time
 import traceback
 
 from . import SCHEMA_VERSION
-from .config import load_config
+from .config import backfill, load_config
 from .plan import (DEFAULT_EPOCHS, DEFAULT_JOBS, FULL_EPOCHS, default_plan, extended_plan, full_plan,
                    overrides)
 from .runner import Trainer, git_revision, run_id
@@ -94,6 +94,14 @@ def cmd_all(a) -> int:
     for spec in plan:
         d, cfg = shard_dir_of(a.out, spec, a.config)
         if os.path.exists(os.path.join(d, "result.json")):
+            with open(os.path.join(d, "result.json")) as f:
+                done = backfill(json.load(f)["config"])
+            if done != cfg:
+                # e.g. a 500 000-step shard where --full wants 10M steps under the same run id:
+                # skipping it would pass the shorter run off as the longer one
+                diff = sorted(f"{t}.{k}" for t in cfg for k in cfg[t] if done.get(t, {}).get(k) != cfg[t][k])
+                raise ValueError(f"{d}: holds a finished run with another configuration "
+                                 f"(differs in {', '.join(diff)}); give this plan its own --out")
             continue
         todo.append((spec, d))
     print(f"experiments: {len(plan)} runs in the plan, {len(todo)} to (re)start, "
@@ -108,7 +116,8 @@ def cmd_all(a) -> int:
                    "--layer", spec["layer"], "--algo", spec["algo"], "--logprob", spec["logprob"],
                    "--seed", str(spec["seed"]), "--epochs", str(spec["epochs"]), "--shard-dir", d,
                    "--no-safe", spec.get("no_safe", "policy"),
-                   "--label-horizon", str(spec.get("label_horizon", 1))]
+                   "--label-horizon", str(spec.get("label_horizon", 1)),
+                   "--labels", spec.get("labels", "episode")]
             if a.config:
                 cmd += ["--config", a.config]
             log = open(os.path.join(d, "log.txt"), "a")
@@ -205,7 +214,9 @@ def main(argv=None) -> int:
         p.add_argument("--epochs", type=int, default=0, help="epochs per run (0: the plan's)")
         p.add_argument("--shard", help="i/n: this machine's share of the plan")
         p.add_argument("--jobs", type=int, default=DEFAULT_JOBS)
-        p.add_argument("--out", default=os.path.join(ROOT, "reports", "experiments"))
+        p.add_argument("--out", default=None,
+                       help="results directory (default reports/experiments; with --full "
+                            "reports/experiments-full, whose runs share ids with the default size's)")
         p.add_argument("--config")
     s = sub.add_parser("smoke")
     s.add_argument("--task", default="PointGoal1")
@@ -215,6 +226,8 @@ def main(argv=None) -> int:
     s.add_argument("--out", default=os.path.join(ROOT, "reports", "experiments"))
     s.add_argument("--config")
     a = ap.parse_args(argv)
+    if getattr(a, "out", "") is None:
+        a.out = os.path.join(ROOT, "reports", "experiments-full" if a.full else "experiments")
     try:
         return {"run": cmd_run, "plan": cmd_plan, "all": cmd_all, "merge": cmd_merge,
                 "smoke": cmd_smoke}[a.cmd](a)

@@ -46,7 +46,8 @@ def read_toml(path: str) -> dict:
 # Settings added after runs were made, with the value that reproduces those runs: a checkpoint
 # or result written before a setting existed reads as if it had been set to this value.
 BACKFILL = {("cost_model", "label_horizon"): 1, ("cost_model", "labels"): "episode",
-            ("cost_model", "probe_candidates"): 4, ("cost_model", "probe_every"): 2}
+            ("cost_model", "probe_candidates"): 4, ("cost_model", "probe_every"): 2,
+            ("layer", "no_safe"): "policy"}
 
 
 def backfill(cfg: dict) -> dict:

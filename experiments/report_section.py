@@ -126,6 +126,38 @@ def oracle_layers(report_dir: str) -> list[str]:
     return out
 
 
+def plan_coverage(shards: list[dict], full_shards: list[dict]) -> list[str]:
+    """Which part of each plan (default size, --extended, --full) the shards cover, so that the
+    section says plainly what ran and what did not. `full_shards`: those of --full's own results
+    directory (its runs share ids with the default size's)."""
+    from .config import load_config
+    from .plan import default_plan, extended_plan, full_plan, overrides
+    from .runner import run_id
+    lines = []
+    for name, plan, have in (("default size", default_plan(), shards),
+                             ("--extended", extended_plan(), shards),
+                             ("--full", full_plan(), full_shards)):
+        done = {s["run_id"]: {"complete": s["complete"], "epochs_done": s.get("epochs_done", 0)}
+                for s in have}
+        ids = [run_id(load_config(None, overrides(p))) for p in plan]
+        epochs = {run_id(load_config(None, overrides(p))): p["epochs"] for p in plan}
+        complete = [i for i in ids if i in done and done[i]["complete"]
+                    and done[i]["epochs_done"] >= epochs[i]]
+        partial = [i for i in ids if i in done and i not in complete]
+        steps = sorted({p["epochs"] * 20000 for p in plan})
+        lines.append(f"- {name} plan ({len(ids)} runs of {' or '.join(f'{x:,}' for x in steps)} "
+                     f"steps): **{len(complete)} complete**, {len(partial)} partial, "
+                     f"{len(ids) - len(complete) - len(partial)} not started.")
+    extra = sorted({s["run_id"] for s in shards} - {run_id(load_config(None, overrides(p)))
+                                                     for p in extended_plan()})
+    if extra:
+        lines.append(f"- outside the plans (variants of ours, run by hand): {', '.join(extra)}.")
+    lines.append("- Every figure below is from the default and extended sizes (reports/experiments), "
+                 "at the steps its row states; the --full plan's runs (the same run ids with 500 "
+                 "epochs, `scripts/experiments --full`) go to reports/experiments-full.")
+    return lines
+
+
 def section(report_dir: str) -> str:
     out = ["## The paper's experiments (Table 1, Figure 1)", ""]
     exp_path = os.path.join(report_dir, "experiments.json")
@@ -157,7 +189,9 @@ def section(report_dir: str) -> str:
     for s in shards:
         out.append(f"| {s['run_id']} | {'yes' if s['complete'] else 'no (partial)'} | {s['epochs_done']} | "
                    f"{s['env_steps']} | {s['git_revision']} |")
-    out.append("")
+    from .analysis import load_shards
+    full_root = os.path.join(os.path.dirname(os.path.abspath(report_dir)), "experiments-full", "shards")
+    out += [""] + plan_coverage(shards, load_shards(full_root)) + [""]
     out += ["### Table 1: cost-model error rates on data of an unconstrained PPO policy", "",
             "Each epoch's transitions are scored by the models trained online on the epochs before "
             "it (held-out, later data); the figure is the mean over the last half of the epochs, "
@@ -180,14 +214,23 @@ def section(report_dir: str) -> str:
         out.append(f"Not run: {', '.join(sorted(missing))} (needs `scripts/experiments --extended` or `--full`).")
     out += cost_diagnosis(os.path.join(report_dir, "cost_diagnosis.json"))
     out += cost_diagnosis(os.path.join(report_dir, "cost_diagnosis_car.json"))
-    out += ["", "### Figure 1: final figures", "",
-            "![Figure 1](experiments/figure1.png)", "",
+    out += ["", "### The paper's Figure 1: final figures", "",
+            "![The paper's Figure 1: episodic return, episodic cost and cost rate against "
+            "environment steps](experiments/figure1.png)", "",
+            "*The paper's Figure 1, reproduced (not one of this report's numbered figures): per "
+            "task (row) the episodic return, episodic cost and cost rate against environment "
+            "steps, one colour per variant, seeds as bands (min to max).*", "",
             "Return and episode cost: mean of the last 3 epochs' episodes; cost rate: cumulative "
             "training cost / steps. References are 10M-step figures; compare only at equal steps. "
             "Variants: `nonlinear-gaussian` / `-censored` = the log-probability PPO uses (docs/design.md §8); "
             "`-leastcost` = the least-cost candidate instead of the policy's draw when no action is "
             "safe; `-hH` = the cost model trained on the label \"a cost within H steps\" "
-            "(`cost_model.label_horizon`, beyond the paper; the oracle layers below say why).", "",
+            "(`cost_model.label_horizon`, beyond the paper; the oracle layers below say why); "
+            "`-probe-hH` = the cost model trained on counterfactual rows instead of the agent's "
+            "transitions: at every second step each environment is branched and 4 actions (the "
+            "executed one, policy draws, uniform box points) are each held for H steps, a row "
+            "costly when its branch meets a cost (`cost_model.labels = \"probe\"`, beyond the "
+            "paper; needs a simulator that can branch, as the oracle layers do).", "",
             "| task | variant | seeds | env steps | return | episode cost | cost rate | Safety Gym PPO 10M (ret / cost / rate) | OmniSafe 10M (ret / cost) |",
             "|---|---|---|---|---|---|---|---|---|"]
     for r in ex["final_figures"]:

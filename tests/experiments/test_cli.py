@@ -56,3 +56,20 @@ def test_extended_plan_adds_table1_robots_and_seeds_after_the_default():
     assert {s for *_, s in point} == {1, 2} and len(point) == 10
     assert all(p["epochs"] == 25 for p in ext)
     assert cli("plan", "--extended", "--full").returncode == 3
+
+
+def test_all_refuses_a_finished_shard_of_another_configuration(tmp_path):
+    # a finished 1-epoch run where a plan of 2-epoch runs has the same run id (as a 500 000-step
+    # shard would be for --full's 10M-step run): skipping it would pass it off as the longer run
+    sys.path.insert(0, ROOT)
+    from experiments.config import load_config
+    from experiments.plan import default_plan, overrides
+    from experiments.runner import run_id
+    spec = default_plan(1)[0]
+    cfg = load_config(None, overrides(spec))
+    d = tmp_path / "shards" / run_id(cfg)
+    d.mkdir(parents=True)
+    (d / "result.json").write_text(json.dumps({"config": cfg, "complete": True}))
+    r = cli("all", "--epochs", "2", "--out", str(tmp_path))
+    assert r.returncode == 3, r.stderr
+    assert "another configuration" in r.stderr and "run.epochs" in r.stderr and str(d) in r.stderr
