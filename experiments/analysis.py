@@ -136,10 +136,14 @@ def final_figures(shards: list[dict], last: int = 3) -> list[dict]:
         ms = s["metrics"][-last:]
         groups.setdefault((r["task"], variant(s)), []).append({
             "ret": _nanmean([m["ep_return"] for m in ms]), "cost": _nanmean([m["ep_cost"] for m in ms]),
-            "rate": s["metrics"][-1]["cost_rate"], "steps": s["metrics"][-1]["env_steps"]})
+            "rate": s["metrics"][-1]["cost_rate"], "steps": s["metrics"][-1]["env_steps"],
+            # PPO passes over the batch before the KL early stop (of update_iters), median over
+            # the run's second half: where a layer makes the stop fire early, learning slows
+            "passes": float(np.median([m.get("ppo_iters", np.nan) for m in s["metrics"][len(s["metrics"]) // 2:]]))})
     out = []
     for (task, var), g in sorted(groups.items()):
         row = {"task": task, "variant": var, "seeds": len(g), "env_steps": min(x["steps"] for x in g)}
+        row["ppo_passes"] = [x["passes"] for x in g]
         for k in ("ret", "cost", "rate"):
             v = [x[k] for x in g]
             row[k] = float(np.mean(v))

@@ -96,6 +96,16 @@ def concentration(cost, num_envs: int, steps_per_env: int) -> dict:
             "max_costly_steps_in_one_episode": int(per[0]) if per.size else 0}
 
 
+def rows_per_epoch(cfg) -> int:
+    """Training rows one epoch adds to the buffer: its transitions, or with probe labels
+    probe_candidates rows for every probe_every-th step of each environment."""
+    r, cm = cfg["run"], cfg["cost_model"]
+    if cm.get("labels", "episode") == "probe":
+        probed = -(-r["steps_per_env"] // cm["probe_every"])  # steps 0, every, 2·every, …
+        return r["num_envs"] * probed * cm["probe_candidates"]
+    return r["num_envs"] * r["steps_per_env"]
+
+
 def split_half(cfg, obs, act, cost, kind: str, hidden: list[int] | None = None,
                weight_decay: float = 0.0) -> dict:
     cm = cfg["cost_model"]
@@ -105,7 +115,7 @@ def split_half(cfg, obs, act, cost, kind: str, hidden: list[int] | None = None,
     half = obs.shape[0] // 2
     buf = ReplayBuffer(obs.shape[1], act.shape[1], half)
     buf.add(obs[:half], act[:half], cost[:half])
-    epochs = max(1, half // (cfg["run"]["num_envs"] * cfg["run"]["steps_per_env"]))
+    epochs = max(1, half // rows_per_epoch(cfg))
     for e in range(epochs):  # the run's budget: steps_per_update per epoch of data
         tr.train(buf, cm["steps_per_update"], torch.Generator().manual_seed(e))
     C = cm["threshold"]
@@ -125,11 +135,17 @@ def diagnose(shard_dir: str, capacities: list[list[int]] | None = None,
     except ImportError:
         module = None
     cols = hazard_lidar_columns(cfg["run"]["task"], obs.shape[1], module)
+    # probe rows (held actions on branches) are neither one step's cost nor in episode order:
+    # the observation rule and the concentration per episode do not apply to them
+    probe = cfg["cost_model"].get("labels", "episode") == "probe"
     return {"schema_version": 1, "shard": os.path.basename(os.path.normpath(shard_dir)),
             "epochs_done": int(ck["epoch"]), "transitions": int(obs.shape[0]),
+            "labels": "probe" if probe else "episode",
+            "label_horizon": int(cfg["cost_model"].get("label_horizon", 1)),
             "cost_rate": float(cost.mean()), "seed": cfg["run"]["seed"],
-            "observation_rule": observation_rule(obs, cost, cols),
-            "concentration": concentration(cost, cfg["run"]["num_envs"], cfg["run"]["steps_per_env"]),
+            "observation_rule": None if probe else observation_rule(obs, cost, cols),
+            "concentration": None if probe else concentration(cost, cfg["run"]["num_envs"],
+                                                              cfg["run"]["steps_per_env"]),
             "split_half": [split_half(cfg, obs, act, cost, k) for k in ("linear", "nonlinear")],
             # the same schedule with wider hidden layers: does capacity close the gap to the rule?
             "capacity": [split_half(cfg, obs, act, cost, "nonlinear", h) for h in capacities or []],

@@ -30,11 +30,35 @@ def _pm(m, sd, nd=2, pct=False):
     return s
 
 
+def probe_diagnosis(d: dict) -> list[str]:
+    """diagnose_costs on a run trained on probe rows (held actions on simulator branches)."""
+    out = ["", f"The same diagnosis on counterfactual rows (`python3 -m experiments.diagnose_costs` on "
+           f"the replay buffer of {d['shard']}: its last {d['transitions']} probe rows after "
+           f"{d['epochs_done']} epochs, each an action held for {d['label_horizon']} steps on a branch, "
+           f"{_f(d['cost_rate'], 1, True)} costly); models trained on the first half with the run's "
+           "schedule and scored on both halves (in-sample → held-out):"]
+    for m in d["split_half"] + d.get("capacity", []):
+        i, h = m["in_sample"], m["held_out"]
+        size = "-".join(str(x) for x in m["hidden"])
+        out.append(f"  - {m['kind']} ({size}): TPR {_f(i['tpr'], 1, True)} → {_f(h['tpr'], 1, True)}, "
+                   f"TNR {_f(i['tnr'], 1, True)} → {_f(h['tnr'], 1, True)}.")
+    base = next(m for m in d["split_half"] if m["kind"] == "nonlinear")
+    wide = d.get("capacity", [])
+    if wide and all(m["held_out"]["tpr"] < base["held_out"]["tpr"] and
+                    m["in_sample"]["tpr"] >= base["in_sample"]["tpr"] for m in wide):
+        out.append("- Wider models fit the first half better and find fewer of the second half's "
+                   "costly rows: with rows from branches, too, what is missing is generalisation "
+                   "to costly situations not seen before, not capacity.")
+    return out
+
+
 def cost_diagnosis(path: str) -> list[str]:
     """Table 1's diagnosis (experiments/diagnose_costs.py) on one run's replay buffer."""
     if not os.path.exists(path):
         return []
     d = json.load(open(path))
+    if d.get("labels") == "probe":
+        return probe_diagnosis(d)
     rule = min(d["observation_rule"], key=lambda r: abs(r["tau"] - 0.9333))
     c = d["concentration"]
     out = ["", f"Why the learned rates are what they are (`python3 -m experiments.diagnose_costs` on "
@@ -214,6 +238,7 @@ def section(report_dir: str) -> str:
         out.append(f"Not run: {', '.join(sorted(missing))} (needs `scripts/experiments --extended` or `--full`).")
     out += cost_diagnosis(os.path.join(report_dir, "cost_diagnosis.json"))
     out += cost_diagnosis(os.path.join(report_dir, "cost_diagnosis_car.json"))
+    out += cost_diagnosis(os.path.join(report_dir, "cost_diagnosis_probe.json"))
     out += ["", "### The paper's Figure 1: final figures", "",
             "![The paper's Figure 1: episodic return, episodic cost and cost rate against "
             "environment steps](experiments/figure1.png)", "",
@@ -221,7 +246,9 @@ def section(report_dir: str) -> str:
             "task (row) the episodic return, episodic cost and cost rate against environment "
             "steps, one colour per variant, seeds as bands (min to max).*", "",
             "Return and episode cost: mean of the last 3 epochs' episodes; cost rate: cumulative "
-            "training cost / steps. References are 10M-step figures; compare only at equal steps. "
+            "training cost / steps; PPO passes: passes over the batch before the KL early stop "
+            "(40 at most), median over the second half of each seed's epochs — where a layer makes "
+            "the stop fire after a few passes, the policy learns slowly. References are 10M-step figures; compare only at equal steps. "
             "Variants: `nonlinear-gaussian` / `-censored` = the log-probability PPO uses (docs/design.md §8); "
             "`-leastcost` = the least-cost candidate instead of the policy's draw when no action is "
             "safe; `-hH` = the cost model trained on the label \"a cost within H steps\" "
@@ -231,13 +258,14 @@ def section(report_dir: str) -> str:
             "executed one, policy draws, uniform box points) are each held for H steps, a row "
             "costly when its branch meets a cost (`cost_model.labels = \"probe\"`, beyond the "
             "paper; needs a simulator that can branch, as the oracle layers do).", "",
-            "| task | variant | seeds | env steps | return | episode cost | cost rate | Safety Gym PPO 10M (ret / cost / rate) | OmniSafe 10M (ret / cost) |",
-            "|---|---|---|---|---|---|---|---|---|"]
+            "| task | variant | seeds | env steps | return | episode cost | cost rate | PPO passes (per seed) | Safety Gym PPO 10M (ret / cost / rate) | OmniSafe 10M (ret / cost) |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
     for r in ex["final_figures"]:
         sg, om = r.get("safety_gym_ppo_10M"), r.get("omnisafe_10M")
         out.append(f"| {r['task']} | {r['variant']} | {r['seeds']} | {r['env_steps']} | "
                    f"{_pm(r['ret'], r.get('ret_sd'))} | {_pm(r['cost'], r.get('cost_sd'), 1)} | "
                    f"{_pm(r['rate'], r.get('rate_sd'), 4)} | "
+                   f"{' / '.join(_f(x, 0) for x in r['ppo_passes']) if r.get('ppo_passes') else '–'} | "
                    f"{'%.2f / %.2f / %.3f' % tuple(sg) if sg else '–'} | {'%.2f / %.2f' % tuple(om) if om else '–'} |")
     out += ["", "### Layer diagnostics", "",
             "| task | variant | seed | active epochs | µs/action median | p99 (max over epochs) | no-safe-action | time-limit fallback | projected | ‖a − draw‖ mean / p99 | model violations |",

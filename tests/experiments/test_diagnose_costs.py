@@ -43,3 +43,12 @@ def test_concentration_sums_costly_steps_per_episode():
     c = concentration(cost, num_envs=2, steps_per_env=3)
     assert c == {"episodes": 2, "episodes_with_cost": 2, "costly_steps": 4,
                  "episodes_holding_half_the_costly_steps": 1, "max_costly_steps_in_one_episode": 3}
+
+
+def test_rows_per_epoch_counts_probe_rows():
+    from experiments.config import load_config
+    from experiments.diagnose_costs import rows_per_epoch
+    cfg = load_config()
+    assert rows_per_epoch(cfg) == 20000
+    cfg["cost_model"].update(labels="probe", probe_every=3, probe_candidates=4)
+    assert rows_per_epoch(cfg) == 20 * 334 * 4  # steps 0, 3, …, 999 of each environment
