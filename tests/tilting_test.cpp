@@ -363,14 +363,15 @@ namespace {
 // The fuzz finding's case: d = 3, σ² = 9.3e-10 I, a region about 33 000 σ out.
 constexpr double kFuzzVar = 9.313225746154785e-10;
 constexpr double kFuzzA0 = 0.007872581481933594, kFuzzA1 = -0.001231551170349121;
-std::shared_ptr<const TiltingSetup> fuzz_collapsed_interval_setup() {
+std::shared_ptr<const TiltingSetup> fuzz_collapsed_interval_setup(
+    const TiltingOptions& options = {}) {
   MatrixXd A(3, 3);
   A << -0.0, -0.04088592529296875, -0.0,  //
       kFuzzA0, kFuzzA1, -1.0,             //
       -kFuzzA0, -kFuzzA1, 1.0;
   const VectorXd b = (VectorXd(3) << -0.0024971961975097656, -1.0, 92.0546875).finished();
   const Gaussian g(VectorXd::Zero(3), kFuzzVar * MatrixXd::Identity(3, 3));
-  return prepare_tilting(g, upper_rows(A, b));
+  return prepare_tilting(g, upper_rows(A, b), options);
 }
 
 }  // namespace
@@ -417,6 +418,84 @@ TEST_CASE("fuzz finding: the certified bound is tight on the collapsed-interval 
   RandomStream rng(3, 3);
   const MassEstimate e = tilting_estimate(*s, 2000, rng);
   CHECK(e.log_upper_bound <= e.log_probability + 1.0);
+}
+
+// Finding 4 of the fuzz runs (fuzz/corpus/fuzz_censored/finding-glpk-cycling, a node of the tree
+// of that input): in white coordinates the columns range over 0.18 and 1e7, and a unit row has
+// entries 1, 5e-8 and 2.5e-8. GLPK's primal simplex, unscaled and without a pivot limit, cycled
+// for ever in the facet LP (a "numerical instability" restart of phase II every 3 pivots), then
+// in the projection and interior-point LPs. glpk_solve (lp.hpp) stops each attempt at its pivot
+// limit and retries with GLPK's scaling, which solves all 14 LPs.
+namespace {
+struct GlpkCyclingCase {
+  Gaussian g;
+  LinearConstraints region;
+};
+GlpkCyclingCase glpk_cycling_case() {
+  const VectorXd mean = (VectorXd(3) << -1.0, 1.27978515625, 0.022609710693359375).finished();
+  const VectorXd sd =
+      (VectorXd(3) << 1.12841796875, 0.014863014221191406, 6.0319900512695312e-05).finished();
+  MatrixXd A(5, 3);
+  A << 1, 0, 0,  //
+      0, 1, 0,   //
+      0, 0, 1,   //
+      -0.0, 0.400604248046875, 501.4375, -122.39483642578125, 0.00047150680620688945,
+      0.057549655437469482;
+  const VectorXd lower =
+      (VectorXd(5) << -1.1558837890625, 1.27978515625, -634.60239028930664, -kInf, -kInf)
+          .finished();
+  const VectorXd upper = (VectorXd(5) << -0.9556732177734375, 129.52978515625, 0.97695541381835938,
+                          0.0033679008483886719, 111.02091949813882)
+                             .finished();
+  return {Gaussian::from_std(mean, sd), LinearConstraints{A, lower, upper}};
+}
+}  // namespace
+
+TEST_CASE("fuzz finding: GLPK cycles on the set-up LPs of a badly scaled region", "[tilting]") {
+  const GlpkCyclingCase c = glpk_cycling_case();
+  const auto s = prepare_tilting(c.g, c.region);  // hung in glp_simplex before the pivot limit
+  CHECK(s->lp_solves == 14);
+  CHECK(s->lp_failures == 0);  // every LP solved after the scaled retry
+  CHECK_FALSE(s->is_empty());
+  CHECK_FALSE(s->emptiness_undecided);
+  CHECK(std::isfinite(s->psi_star));
+}
+
+TEST_CASE("an LP that fails never makes a region empty", "[tilting]") {
+  // Pivot limit 1: every LP of the set-up fails (kError), including the interior-point LP that
+  // this region needs. Before, that failure read as an empty region (the node would be dead).
+  const GlpkCyclingCase c = glpk_cycling_case();
+  TiltingOptions options;
+  options.lp_iteration_limit = 1;
+  const auto s = prepare_tilting(c.g, c.region, options);
+  CHECK(s->lp_failures == s->lp_solves);
+  CHECK(s->lp_failures > 0);
+  CHECK_FALSE(s->is_empty());
+  CHECK(s->emptiness_undecided);
+  CHECK(s->solve == TiltingSolve::kNotConverged);
+  CHECK(s->mu_star.isZero());  // untilted: ψ* = the first interval's log mass bounds every weight
+  CHECK(std::isfinite(s->psi_star));
+  const TiltingEstimator est({.samples = 1000}, options);
+  RandomStream rng(4, 4);
+  const MassEstimate e = est.estimate(c.g, c.region, rng);
+  CHECK(e.status == MassStatus::kOk);
+  CHECK_FALSE(e.reliable());
+
+  // Where the GGE point is inside, failed LPs only lose the facet preference and the
+  // projection rows: the estimate stays right (the P5-like triangle with a redundant row).
+  MatrixXd T(4, 2);
+  T << -1, 0, 0, -1, 1, 1, 1, 2;
+  const LinearConstraints tri = upper_rows(T, (VectorXd(4) << -4, -4, 9, 30).finished());
+  const auto ok = prepare_tilting(standard(2), tri);
+  const auto failed = prepare_tilting(standard(2), tri, options);
+  CHECK(ok->lp_failures == 0);
+  CHECK(failed->lp_failures > 0);
+  CHECK(failed->solve == TiltingSolve::kNewton);
+  RandomStream r1(5, 5), r2(5, 5);
+  const MassEstimate e1 = tilting_estimate(*ok, 20000, r1);
+  const MassEstimate e2 = tilting_estimate(*failed, 20000, r2);
+  CHECK(std::abs(e1.log_probability - e2.log_probability) <=
+        kZ * std::hypot(e1.relative_error, e2.relative_error));
 }
 
 TEST_CASE("m > d polytopes: orderings P8, P9 and triangles, simplex, cut cube", "[tilting]") {

@@ -166,7 +166,8 @@ bool load_rows(glp_prob* lp, const Polytope& P, int radius_col, Triplets& t) {
   return true;
 }
 
-LpStatus classify(glp_prob* lp, int rc) {
+// One attempt's outcome under glpk_solve's rule (lp.hpp).
+LpStatus classify(glp_prob* lp, int rc, bool boxed) {
   if (rc == GLP_ENOPFS) return LpStatus::kInfeasible;  // presolver proof (presolve is off)
   if (rc != 0) return LpStatus::kError;                // EBADB, ESING, ECOND, EFAIL, limits…
   switch (glp_get_status(lp)) {
@@ -174,29 +175,16 @@ LpStatus classify(glp_prob* lp, int rc) {
       return LpStatus::kOptimal;
     case GLP_NOFEAS:
       return LpStatus::kInfeasible;
-    default:  // GLP_FEAS, GLP_INFEAS, GLP_UNDEF, GLP_UNBND (impossible: P is boxed)
+    case GLP_UNBND:
+      return boxed ? LpStatus::kError : LpStatus::kUnbounded;  // impossible when boxed
+    default:  // GLP_FEAS, GLP_INFEAS, GLP_UNDEF: not final
       return LpStatus::kError;
   }
 }
 
-// Solves the loaded problem from its current basis with `meth`. On failure it retries from a
-// fresh advanced basis with GLPK's scaling and the dual-primal method, then once more in exact
-// rational arithmetic (glp_exact, slow but immune to conditioning), before giving kError.
+// Solves a boxed problem (every column bounded) from its current basis with `meth`.
 LpStatus solve(glp_prob* lp, int meth = GLP_PRIMAL) {
-  glp_smcp parm;
-  glp_init_smcp(&parm);
-  parm.msg_lev = GLP_MSG_OFF;
-  parm.presolve = GLP_OFF;
-  parm.meth = meth;
-  LpStatus status = classify(lp, glp_simplex(lp, &parm));
-  if (status != LpStatus::kError) return status;
-  glp_scale_prob(lp, GLP_SF_AUTO);
-  glp_adv_basis(lp, 0);
-  parm.meth = GLP_DUALP;
-  status = classify(lp, glp_simplex(lp, &parm));
-  if (status != LpStatus::kError) return status;
-  glp_std_basis(lp);
-  return classify(lp, glp_exact(lp, &parm));
+  return glpk_solve(lp, meth == GLP_DUALP, true);
 }
 
 Eigen::VectorXd primal(glp_prob* lp, const Box& box) {
@@ -395,8 +383,39 @@ std::string_view to_string(LpStatus s) {
       return "infeasible";
     case LpStatus::kError:
       return "error";
+    case LpStatus::kUnbounded:
+      return "unbounded";
   }
   return "unknown";
+}
+
+int glpk_iteration_limit(int rows, int columns) { return std::max(10000, 50 * (rows + columns)); }
+
+LpStatus glpk_solve(glp_prob* lp, bool dual, bool boxed, int iteration_limit) {
+  // glp_scale_prob and glp_adv_basis print regardless of msg_lev: silence the terminal here too
+  // (callers outside a GlpkSession, the tilting set-up's LPs, have it on).
+  struct TermOff {
+    int previous = glp_term_out(GLP_OFF);
+    ~TermOff() { glp_term_out(previous); }
+  } term_off;
+  glp_smcp parm;
+  glp_init_smcp(&parm);
+  parm.msg_lev = GLP_MSG_OFF;
+  parm.presolve = GLP_OFF;
+  parm.meth = dual ? GLP_DUALP : GLP_PRIMAL;
+  parm.it_lim = iteration_limit > 0
+                    ? iteration_limit
+                    : glpk_iteration_limit(glp_get_num_rows(lp), glp_get_num_cols(lp));
+  // it_lim bounds the pivots of each call (GLPK counts from the call's start).
+  LpStatus status = classify(lp, glp_simplex(lp, &parm), boxed);
+  if (status != LpStatus::kError) return status;
+  glp_scale_prob(lp, GLP_SF_AUTO);
+  glp_adv_basis(lp, 0);
+  parm.meth = boxed ? GLP_DUALP : GLP_PRIMAL;
+  status = classify(lp, glp_simplex(lp, &parm), boxed);
+  if (status != LpStatus::kError) return status;
+  glp_std_basis(lp);
+  return classify(lp, glp_exact(lp, &parm), boxed);
 }
 
 bool glpk_thread_local_environment() { return glpk_has_tls(); }

@@ -15,6 +15,7 @@
 
 #include "constellation/error.hpp"
 #include "constellation/lattice_rule.hpp"
+#include "constellation/lp.hpp"
 #include "constellation/normal.hpp"
 
 namespace constellation {
@@ -247,26 +248,36 @@ Reduction gge_reduce(const Eigen::MatrixXd& B, const Eigen::VectorXd& lo, const 
 
 // ── LPs over the pieces (GLPK) ─────────────────────────────────────────────────────────────
 
+// A GLPK problem of the set-up, solved under the library's one rule (glpk_solve, lp.hpp): the
+// primal simplex (these problems have free columns, so no slack basis is dual feasible), a
+// pivot limit, scaled and exact retries; kError is counted in `failures` and decides nothing.
 class GlpProblem {
  public:
-  GlpProblem() : lp_(glp_create_prob()) {
-    glp_init_smcp(&parm_);
-    parm_.msg_lev = GLP_MSG_OFF;
-  }
+  GlpProblem(int iteration_limit, int* solves, int* failures)
+      : lp_(glp_create_prob()), limit_(iteration_limit), solves_(solves), failures_(failures) {}
   ~GlpProblem() { glp_delete_prob(lp_); }
   GlpProblem(const GlpProblem&) = delete;
   GlpProblem& operator=(const GlpProblem&) = delete;
   glp_prob* get() { return lp_; }
-  // 0 on success with the status in *status.
-  int solve(int* status) {
-    const int ret = glp_simplex(lp_, &parm_);
-    *status = glp_get_status(lp_);
-    return ret;
+  LpStatus solve() {
+    ++*solves_;
+    const LpStatus status = glpk_solve(lp_, false, false, limit_);
+    if (status == LpStatus::kError) ++*failures_;
+    return status;
   }
 
  private:
   glp_prob* lp_;
-  glp_smcp parm_;
+  int limit_;
+  int* solves_;
+  int* failures_;
+};
+
+// The LP counters and limit of one set-up, passed to every LP step.
+struct LpContext {
+  int iteration_limit = 0;  // 0: glpk_solve's default
+  int* solves;
+  int* failures;
 };
 
 void set_row_bounds(glp_prob* lp, int row, double lo, double hi) {
@@ -292,11 +303,12 @@ struct Triplets {
   }
 };
 
-// min and max of every y_k over the region. False when the LP proves the region empty.
+// min and max of every y_k over the region. False when an LP proves the region empty; a side
+// whose LP failed or is unbounded stays infinite (always valid).
 bool projection_bounds(const Groups& groups, Eigen::VectorXd* lo, Eigen::VectorXd* hi,
-                       int* solves) {
+                       const LpContext& ctx) {
   const int r = static_cast<int>(groups.size());
-  GlpProblem P;
+  GlpProblem P(ctx.iteration_limit, ctx.solves, ctx.failures);
   glp_prob* lp = P.get();
   glp_add_cols(lp, r);
   for (int j = 1; j <= r; ++j) glp_set_col_bnds(lp, j, GLP_FR, 0.0, 0.0);
@@ -318,12 +330,9 @@ bool projection_bounds(const Groups& groups, Eigen::VectorXd* lo, Eigen::VectorX
     for (int sense = 0; sense < 2; ++sense) {
       for (int j = 1; j <= r; ++j) glp_set_obj_coef(lp, j, j == k + 1 ? 1.0 : 0.0);
       glp_set_obj_dir(lp, sense == 0 ? GLP_MIN : GLP_MAX);
-      int status = 0;
-      const int ret = P.solve(&status);
-      ++*solves;
-      if (ret != 0) continue;  // solver trouble: keep the bound infinite (always valid)
-      if (status == GLP_NOFEAS) return false;
-      if (status != GLP_OPT) continue;  // unbounded in this direction
+      const LpStatus status = P.solve();
+      if (status == LpStatus::kInfeasible) return false;
+      if (status != LpStatus::kOptimal) continue;  // unbounded this way, or solver trouble
       const double v = glp_get_obj_val(lp);
       const double margin = kProjectionMargin * (1.0 + std::abs(v));
       if (sense == 0)
@@ -336,11 +345,16 @@ bool projection_bounds(const Groups& groups, Eigen::VectorXd* lo, Eigen::VectorX
 }
 
 // A point of the region of large margin near the origin: max t s.t. every piece holds with
-// margin t·‖(coef, 1)‖ (t ≤ 1), then min ‖y‖₁ keeping margin ≥ t*/2. Returns the largest
-// inscribed-ball radius t* (−1 when the LP proves the region empty).
-double interior_point(const Groups& groups, Eigen::VectorXd* y, int* solves) {
+// margin t·‖(coef, 1)‖ (t ≤ 1), then min ‖y‖₁ keeping margin ≥ t*/2. The largest inscribed-ball
+// radius t* with the point (kOptimal), a proof of emptiness (kInfeasible), or kError when the
+// LP could not be solved: then nothing is known about the region.
+struct InteriorPoint {
+  LpStatus status = LpStatus::kError;
+  double radius = 0.0;
+};
+InteriorPoint interior_point(const Groups& groups, Eigen::VectorXd* y, const LpContext& ctx) {
   const int r = static_cast<int>(groups.size());
-  GlpProblem P;
+  GlpProblem P(ctx.iteration_limit, ctx.solves, ctx.failures);
   glp_prob* lp = P.get();
   // Columns: y (1..r), t (r+1), s (r+2..2r+1) with s_j ≥ |y_j|.
   glp_add_cols(lp, 2 * r + 1);
@@ -375,41 +389,41 @@ double interior_point(const Groups& groups, Eigen::VectorXd* y, int* solves) {
   glp_load_matrix(lp, static_cast<int>(t.ia.size()) - 1, t.ia.data(), t.ja.data(), t.ar.data());
   glp_set_obj_dir(lp, GLP_MAX);
   glp_set_obj_coef(lp, r + 1, 1.0);
-  int status = 0;
-  ++*solves;
-  if (P.solve(&status) != 0) return 0.0;
-  if (status == GLP_NOFEAS) return -1.0;
-  if (status != GLP_OPT) return 0.0;
-  const double radius = glp_get_obj_val(lp);
-  if (radius <= kEmptyRadius) return radius;
-  glp_set_col_bnds(lp, r + 1, GLP_DB, 0.5 * radius, 1.0);
+  InteriorPoint out;
+  out.status = P.solve();
+  // t ≤ 1 bounds the objective, so kUnbounded cannot be an answer: treat it as a failure.
+  if (out.status == LpStatus::kUnbounded) out.status = LpStatus::kError;
+  if (out.status != LpStatus::kOptimal) return out;
+  out.radius = glp_get_obj_val(lp);
+  if (out.radius <= kEmptyRadius) return out;
+  glp_set_col_bnds(lp, r + 1, GLP_DB, 0.5 * out.radius, 1.0);
   glp_set_obj_dir(lp, GLP_MIN);
   glp_set_obj_coef(lp, r + 1, 0.0);
   for (int j = r + 2; j <= 2 * r + 1; ++j) glp_set_obj_coef(lp, j, 1.0);
-  ++*solves;
-  const bool second = P.solve(&status) == 0 && status == GLP_OPT;
-  if (!second) {
+  if (P.solve() != LpStatus::kOptimal) {
     // Keep the stage-1 point (also interior); re-solve it to read it back.
     glp_set_col_bnds(lp, r + 1, GLP_DB, 0.0, 1.0);
     glp_set_obj_dir(lp, GLP_MAX);
     glp_set_obj_coef(lp, r + 1, 1.0);
     for (int j = r + 2; j <= 2 * r + 1; ++j) glp_set_obj_coef(lp, j, 0.0);
-    ++*solves;
-    if (P.solve(&status) != 0 || status != GLP_OPT) return 0.0;
+    if (P.solve() != LpStatus::kOptimal) {
+      out.status = LpStatus::kError;  // a positive radius was found, but no point to read
+      return out;
+    }
   }
   y->resize(r);
   for (int j = 0; j < r; ++j) (*y)[j] = glp_get_col_prim(lp, j + 1);
-  return radius;
+  return out;
 }
 
 // Which rows are facets: row i (one side at a time) is redundant when its extreme value over
 // the region of the other rows stays within its limit (+1e-9 relative). Only used to choose
 // pivots, never to drop a row, so LP tolerances cannot change the region.
 std::vector<char> facet_rows(const Eigen::MatrixXd& B, const Eigen::VectorXd& lo,
-                             const Eigen::VectorXd& hi, int* solves) {
+                             const Eigen::VectorXd& hi, const LpContext& ctx) {
   const int m = static_cast<int>(B.rows()), n = static_cast<int>(B.cols());
   std::vector<char> facet(m, 0);
-  GlpProblem P;
+  GlpProblem P(ctx.iteration_limit, ctx.solves, ctx.failures);
   glp_prob* lp = P.get();
   glp_add_cols(lp, n);
   for (int j = 1; j <= n; ++j) glp_set_col_bnds(lp, j, GLP_FR, 0.0, 0.0);
@@ -432,10 +446,7 @@ std::vector<char> facet_rows(const Eigen::MatrixXd& B, const Eigen::VectorXd& lo
         set_row_bounds(lp, i + 1, -kInf, hi[i]);
       for (int j = 0; j < n; ++j) glp_set_obj_coef(lp, j + 1, B(i, j));
       glp_set_obj_dir(lp, side == 0 ? GLP_MAX : GLP_MIN);
-      int status = 0;
-      const int ret = P.solve(&status);
-      ++*solves;
-      if (ret != 0 || status == GLP_UNBND || status == GLP_NOFEAS || status != GLP_OPT) {
+      if (P.solve() != LpStatus::kOptimal) {
         facet[i] = 1;  // unbounded beyond the limit, or unknown: treat as a facet
       } else {
         const double v = glp_get_obj_val(lp);
@@ -707,6 +718,8 @@ std::string TiltingOptions::validate() const {
     return fmt::format("max_fallback_iterations must be >= 0 (got {})", max_fallback_iterations);
   if (!(tolerance > 0.0) || !std::isfinite(tolerance))
     return fmt::format("tolerance must be a positive finite number (got {})", tolerance);
+  if (lp_iteration_limit < 0)
+    return fmt::format("lp_iteration_limit must be >= 0 (got {})", lp_iteration_limit);
   return {};
 }
 
@@ -909,8 +922,8 @@ enum class Reduced { kEmpty, kTrivial, kGroups };
 // The rows that constrain anything, reduced by GGE (facets preferred as pivots when rows are
 // merged) and, when rows were merged, tightened by their projections: redundant, valid bounds
 // that make the early intervals exact. Fills s's reduction fields and `red`.
-Reduced reduce_rows(const LinearConstraints& w, const TiltingOptions& options, TiltingSetup* s,
-                    Reduction* red) {
+Reduced reduce_rows(const LinearConstraints& w, const TiltingOptions& options, const LpContext& ctx,
+                    TiltingSetup* s, Reduction* red) {
   // Rows with two infinite limits constrain nothing.
   std::vector<int> keep;
   for (int i = 0; i < w.rows(); ++i)
@@ -934,7 +947,7 @@ Reduced reduce_rows(const LinearConstraints& w, const TiltingOptions& options, T
 
   // With more rows than white dimensions some rows are merged: prefer facets as pivots.
   std::vector<char> facet(m, 1);
-  if (options.prefer_facets && m > n) facet = facet_rows(B, lo, hi, &s->lp_solves);
+  if (options.prefer_facets && m > n) facet = facet_rows(B, lo, hi, ctx);
   *red = gge_reduce(B, lo, hi, facet);
   const int r = static_cast<int>(red->groups.size());
   s->pivots = r;
@@ -943,7 +956,7 @@ Reduced reduce_rows(const LinearConstraints& w, const TiltingOptions& options, T
 
   if (options.tighten_projection && red->merged > 0) {
     Eigen::VectorXd plo, phi;
-    if (!projection_bounds(red->groups, &plo, &phi, &s->lp_solves)) return Reduced::kEmpty;
+    if (!projection_bounds(red->groups, &plo, &phi, ctx)) return Reduced::kEmpty;
     for (int k = 0; k < r; ++k) {
       if (!std::isfinite(plo[k]) && !std::isfinite(phi[k])) continue;
       Piece p;
@@ -958,17 +971,51 @@ Reduced reduce_rows(const LinearConstraints& w, const TiltingOptions& options, T
   return Reduced::kGroups;
 }
 
-// Feasibility: the GGE point, else the LP point of largest inscribed ball. False: empty (or of
-// measure zero).
-bool interior_start(const Reduction& red, TiltingSetup* s, Eigen::VectorXd* yhat) {
-  if (sequential_means(red.groups, yhat)) return true;
+// A point of the region found without LPs: up to kStartProposals untilted proposals (each y_k
+// drawn from N(0, 1) on its merged interval given y_<k, from a fixed stream), the first that
+// stays strictly inside. For when the interior-point LP decided nothing.
+constexpr int kStartProposals = 64;
+bool interior_by_proposals(const TiltingSetup& s, Eigen::VectorXd* y) {
+  const int r = s.pivots;
+  RandomStream rng(0x74696c74ULL, 0x7374617274ULL);  // "tilt", "start"
+  y->setZero(r);
+  for (int attempt = 0; attempt < kStartProposals; ++attempt) {
+    bool alive = true;
+    for (int k = 0; k < r && alive; ++k) {
+      double a, b;
+      s.interval(k, y->data(), &a, &b);
+      alive = a < b;
+      if (alive) (*y)[k] = sample_truncated_standard_normal(a, b, rng);
+    }
+    if (alive && strictly_inside(s, *y)) return true;
+  }
+  return false;
+}
+
+// Feasibility: the GGE point, else the LP point of largest inscribed ball, else (the LP failed,
+// or its point is not strictly inside by rounding) a surviving untilted proposal. kEmpty only on
+// an LP's proof (infeasible, or a radius ≤ 1e-9: measure zero); kUndecided when no LP decided
+// and no proposal survived.
+enum class Start { kFound, kEmpty, kUndecided };
+Start interior_start(const Reduction& red, const LpContext& ctx, TiltingSetup* s,
+                     Eigen::VectorXd* yhat) {
+  if (sequential_means(red.groups, yhat)) return Start::kFound;
   Eigen::VectorXd ylp;
-  const double radius = interior_point(red.groups, &ylp, &s->lp_solves);
-  // radius < 0: proven empty; 0 < radius ≤ 1e-9: measure zero; 0 with solver trouble is
-  // treated as empty too (the LP found no interior point).
-  if (radius <= kEmptyRadius) return false;
-  *yhat = ylp;
-  return strictly_inside(*s, *yhat);
+  const InteriorPoint ip = interior_point(red.groups, &ylp, ctx);
+  if (ip.status == LpStatus::kInfeasible) return Start::kEmpty;
+  if (ip.status == LpStatus::kOptimal) {
+    if (ip.radius <= kEmptyRadius) return Start::kEmpty;
+    if (strictly_inside(*s, ylp)) {
+      *yhat = ylp;
+      return Start::kFound;
+    }
+  }
+  Eigen::VectorXd yp;
+  if (interior_by_proposals(*s, &yp)) {
+    *yhat = yp;
+    return Start::kFound;
+  }
+  return Start::kUndecided;
 }
 
 // 1. Newton on the exact system (Botev's case: ψ smooth at the saddle), from the parent's saddle
@@ -1222,7 +1269,8 @@ std::shared_ptr<const TiltingSetup> prepare_tilting(const Gaussian& g,
   if (white.empty) return s;
 
   Reduction red;
-  switch (reduce_rows(white.constraints, options, s.get(), &red)) {
+  const LpContext ctx{options.lp_iteration_limit, &s->lp_solves, &s->lp_failures};
+  switch (reduce_rows(white.constraints, options, ctx, s.get(), &red)) {
     case Reduced::kEmpty:
       s->solve = TiltingSolve::kEmpty;
       return s;
@@ -1232,11 +1280,31 @@ std::shared_ptr<const TiltingSetup> prepare_tilting(const Gaussian& g,
       break;
   }
   Eigen::VectorXd yhat;
-  if (!interior_start(red, s.get(), &yhat)) {
+  const Start start = interior_start(red, ctx, s.get(), &yhat);
+  if (start == Start::kEmpty) {
     s->solve = TiltingSolve::kEmpty;
     return s;
   }
   const int r = s->pivots;
+  double a0, b0;  // group 0's interval does not depend on y
+  s->interval(0, yhat.data(), &a0, &b0);
+  if (!(a0 < b0)) {
+    s->solve = TiltingSolve::kEmpty;  // the first coordinate's rows alone exclude everything
+    return s;
+  }
+  if (start == Start::kUndecided && r >= 2) {
+    // An LP failed and nothing found a point: emptiness stays undecided, so the region is kept
+    // (never reported empty) with the untilted proposal, μ = 0, whose weights are products of
+    // interval probabilities and so at most the first one: ψ* = log(Φ(b₀) − Φ(a₀)), valid for
+    // any region. The tilting estimate is unbiased and marked unreliable; every sampler stays
+    // exact (its proposals die where the region is empty).
+    s->emptiness_undecided = true;
+    s->solve = TiltingSolve::kNotConverged;
+    s->y_star = yhat;
+    s->mu_star = Eigen::VectorXd::Zero(r);
+    s->psi_star = truncated_moments(a0, b0).log_mass;
+    return s;
+  }
   if (r == 1) {
     double a, b;
     s->interval(0, yhat.data(), &a, &b);
@@ -1517,6 +1585,10 @@ MassEstimate TiltingEstimator::estimate_impl(const Gaussian& g, const LinearCons
   MassEstimate e = tilting_.qmc
                        ? tilting_estimate_qmc(*s, options().samples, options().randomizations, rng)
                        : tilting_estimate(*s, options().samples, rng);
+  if (s->emptiness_undecided && e.reliable())
+    e.mark_unreliable(
+        "an LP of the set-up failed and no point of the region was found: untilted proposals, "
+        "emptiness undecided");
   if (setup)
     *setup = own ? std::shared_ptr<const WarmStart>(own) : std::make_shared<const TiltingSetup>(*s);
   return e;

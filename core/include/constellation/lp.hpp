@@ -5,8 +5,9 @@
 // presolve off, terminal output off. A minimum runs the dual simplex from the slack basis
 // (dual feasible because every column is boxed: no phase I, ~2.5× fewer pivots than the primal
 // simplex measured by bench_geometry); the matching maximum re-runs the primal simplex from
-// the minimum's optimal basis. A failed solve is retried (GLPK scaling, advanced basis,
-// dual-primal; then exact rational glp_exact) before reporting kError.
+// the minimum's optimal basis. Every GLPK solve of the library (these oracles, LpStack and the
+// minimax-tilting set-up's LPs) goes through glpk_solve below: a pivot limit, retries (GLPK
+// scaling, advanced basis; then exact rational glp_exact), and kError when nothing worked.
 //
 // Example:
 //   auto oracle = make_linear_oracle("auto");          // polygon for d = 2, GLPK otherwise
@@ -25,14 +26,38 @@
 
 #include "constellation/polytope.hpp"
 
+struct glp_prob;  // GLPK's problem object (glpk.h)
+
 namespace constellation {
 
 enum class LpStatus {
   kOptimal,     // argmin and value valid
   kInfeasible,  // the polytope is empty
   kError,       // the solver failed (numerical trouble); callers must not treat as empty
+  kUnbounded,   // the objective is unbounded (only from glpk_solve on a problem not boxed)
 };
 std::string_view to_string(LpStatus s);
+
+// The one rule for a GLPK simplex solve in this library. The loaded problem is solved from
+// its current basis by the primal (`dual` false) or dual-primal simplex, presolve and terminal
+// output off, with at most glpk_iteration_limit(rows, columns) pivots: GLPK's own default is
+// unlimited, and a badly scaled problem can cycle there for ever (a fuzz finding: a white
+// region whose columns range over 0.2 and 1e7, with a unit row of entries 1 and 2.5e-8, made
+// the primal simplex restart its phase II after a "numerical instability" every 3 pivots; with
+// GLPK's scaling all 14 LPs of that set-up solve). A failed attempt — an error code, the limit, or
+// a status that is not final — is retried with GLPK's scaling (glp_scale_prob, GLP_SF_AUTO; the
+// problem stays scaled for later solves) from an advanced basis, then in exact rational arithmetic
+// (glp_exact) from the standard basis, each under the same limit. kInfeasible and kUnbounded
+// come only from an attempt that ended normally with that status; otherwise kError, from which
+// a caller may conclude nothing (not that a region is empty, nor that a bound holds).
+// `boxed`: every column has finite bounds, so unboundedness is impossible (GLP_UNBND counts as
+// a failure) and the first retry may use the dual-primal method (the slack basis is dual
+// feasible); otherwise retries use the primal simplex. `iteration_limit` > 0 replaces the
+// default limit (tests use it to force failures).
+LpStatus glpk_solve(glp_prob* lp, bool dual, bool boxed, int iteration_limit = 0);
+// max(10000, 50 (rows + columns)) pivots per attempt: far above what the library's LPs need
+// (tens to a few hundred), and deterministic, unlike a time limit.
+int glpk_iteration_limit(int rows, int columns);
 
 struct LpResult {
   LpStatus status = LpStatus::kError;

@@ -26,7 +26,13 @@
 // Robustness. Feasibility: the GGE point ŷ (sequential truncated means) lies strictly inside
 // the region whenever every interval met on the way is non-empty; otherwise a GLPK LP finds
 // the point of largest inscribed-ball radius (radius ≤ 1e-9: the region is empty or of measure
-// zero). When Newton fails — no convergence, a solution outside the region, or (m > d below) a
+// zero). Every LP goes through glpk_solve (lp.hpp: pivot limit, scaled and exact retries), and
+// one it could not solve decides nothing: a facet LP then counts the row as a facet, a
+// projection bound stays infinite, and a failed interior-point LP is followed by up to 64
+// untilted proposals, the first that survives being the start; if none does, the region is
+// kept with emptiness undecided (TiltingSetup::emptiness_undecided: μ* = 0 and the untilted
+// bound, the estimate marked unreliable), never reported empty.
+// When Newton fails — no convergence, a solution outside the region, or (m > d below) a
 // saddle on a kink of the merged intervals, where ψ is not differentiable — a homotopy on ψ_τ,
 // whose interval limits are log-sum-exp soft-max/soft-min of the rows' limits (temperature
 // τ = 10⁻¹ … 10⁻⁸; smooth, still convex in μ and concave in y, and ψ_τ ≤ ψ), solves each stage
@@ -134,6 +140,9 @@ struct TiltingOptions {
   // With m > n rows, choose pivots among the facets (rows not redundant for the region, one LP
   // per row side) before the redundant rows, which are then merged where they cannot bind.
   bool prefer_facets = true;
+  // Pivot limit of each of the set-up's GLPK solves; 0: glpk_solve's default (lp.hpp). Tests set
+  // it small to exercise the path where an LP fails.
+  int lp_iteration_limit = 0;
   // Estimator only: randomised quasi-Monte Carlo instead of plain Monte Carlo proposals
   // (tilting_estimate_qmc), with EstimatorOptions::randomizations independent shifts sharing
   // EstimatorOptions::samples points.
@@ -185,6 +194,11 @@ struct TiltingSetup final : WarmStart {
   int newton_iterations = 0;
   int fallback_iterations = 0;
   int lp_solves = 0;
+  int lp_failures = 0;  // LPs that glpk_solve could not solve (kError): they decided nothing
+  // An LP failed where it had to find a point of the region and no untilted proposal found one:
+  // the region is kept (not kEmpty) with μ* = 0 and the untilted bound (kNotConverged), and the
+  // tilting estimate is marked unreliable.
+  bool emptiness_undecided = false;
   bool warm_started = false;  // Newton converged from the warm start
 
   bool is_empty() const { return solve == TiltingSolve::kEmpty; }
@@ -193,7 +207,8 @@ struct TiltingSetup final : WarmStart {
   // Merged interval [a_k, b_k] of group k given y_<k (y has at least k entries).
   void interval(int k, const double* y, double* a, double* b) const;
   // A strictly interior point of the region in white coordinates (n entries): the saddle point
-  // completed by the truncated mean of the last coordinate. Precondition: !is_empty().
+  // completed by the truncated mean of the last coordinate (with emptiness_undecided the
+  // sequential means, not necessarily inside). Precondition: !is_empty().
   Eigen::VectorXd interior_white_point() const;
 };
 
