@@ -374,12 +374,9 @@ std::shared_ptr<const TiltingSetup> fuzz_collapsed_interval_setup(
   return prepare_tilting(g, upper_rows(A, b), options);
 }
 
-}  // namespace
-
-TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapses an interval",
-          "[tilting]") {
+// The Gauss–Kronrod ground truth of that case, log P (see above).
+double fuzz_collapsed_interval_log_exact() {
   const double sigma = std::sqrt(kFuzzVar), a0 = kFuzzA0, a1 = kFuzzA1;
-
   const double t0 = 0.0024971961975097656 / 0.04088592529296875;
   auto log_upper_tail = [](double z) {  // log Φ̄(z), z ≫ 1
     const double r = 1.0 / (z * z);
@@ -395,7 +392,14 @@ TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapse
   const double L0 = log_integrand(0.0);
   const double integral = boost::math::quadrature::gauss_kronrod<double, 61>::integrate(
       [&](double u) { return std::exp(log_integrand(u) - L0); }, 0.0, 0.05, 15, 1e-13);
-  const double log_exact = L0 + std::log(integral);
+  return L0 + std::log(integral);
+}
+
+}  // namespace
+
+TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapses an interval",
+          "[tilting]") {
+  const double log_exact = fuzz_collapsed_interval_log_exact();
   REQUIRE(log_exact < -5e8);
 
   const auto s = fuzz_collapsed_interval_setup();
@@ -403,21 +407,54 @@ TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapse
   RandomStream rng(3, 3);
   const MassEstimate e = tilting_estimate(*s, 2000, rng);
   CHECK(std::isfinite(e.log_probability));
-  CHECK(std::abs(e.log_probability - log_exact) <= 1e-2);  // 2e-11 relative
-  CHECK(e.log_upper_bound >= log_exact - 1e-2);            // certified: never below the truth
+  CHECK(e.reliable());
+  // Within 3 of its standard errors (3.2 % at these 2 000 proposals: the tilt is the
+  // unconverged μ*, whose certified bound is 1.7 nats above the truth).
+  CHECK(std::abs(e.log_probability - log_exact) <= 3.0 * e.relative_error);
+  CHECK(e.log_upper_bound >= log_exact);  // certified: never below the truth
 }
 
-// Known open problem, kept visible ([!mayfail]: reported, does not fail the run): on the fuzz
-// finding above the smoothing homotopy now ends at an unconverged saddle point whose tilted
-// certificate is loose, and the bound falls back to the untilted one, valid but ~1.9e6 nats
-// above the truth (it was within 1 nat before the homotopy skipped failed stages).
-TEST_CASE("fuzz finding: the certified bound is tight on the collapsed-interval case",
-          "[tilting][!mayfail]") {
-  const auto s = fuzz_collapsed_interval_setup();
-  REQUIRE(s);
-  RandomStream rng(3, 3);
-  const MassEstimate e = tilting_estimate(*s, 2000, rng);
-  CHECK(e.log_upper_bound <= e.log_probability + 1.0);
+// Finding 2 of the fuzz runs (README.md, "Hardening"): on that case the saddle-point solve does
+// not converge (homotopy with the reduced ascent, KKT residual 2.7e4), and ψ at the point it
+// ends on is 3.05 nats below log P: ψ(y, μ) is a bound only where y maximises ψ(·, μ). It was
+// once reported as the certified bound; then replaced by the untilted bound, valid but 1.9e6
+// nats loose (so the tilting sampler and the bound-trials law could never accept there). The
+// concavity certificates (tilting.cpp, certified_log_bound) give a valid bound within 2 nats.
+TEST_CASE("fuzz finding: tilting-bound's certificate on an unconverged saddle point", "[tilting]") {
+  const double log_exact = fuzz_collapsed_interval_log_exact();
+  TiltingOptions bound_options;  // the tilting-bound estimator's set-up: no LPs
+  bound_options.prefer_facets = false;
+  bound_options.tighten_projection = false;
+  for (const TiltingOptions& options : {bound_options, TiltingOptions{}}) {
+    CAPTURE(options.prefer_facets);
+    const auto s = fuzz_collapsed_interval_setup(options);
+    REQUIRE(s->pivots == 2);
+    CHECK(s->solve == TiltingSolve::kFallback);
+    CHECK(s->kkt_residual > 1e3);
+    // ψ at the unconverged point is not a bound.
+    double psi = 0.0;
+    REQUIRE(tilting_psi_system(*s, s->y_star.head(1), s->mu_star.head(1), &psi, nullptr, nullptr));
+    CHECK(psi < log_exact - 3.0);
+    // The certified bound is valid and tight.
+    CHECK(s->psi_star >= log_exact);
+    CHECK(s->psi_star <= log_exact + 2.0);
+  }
+  const auto est = make_mass_estimator("tilting-bound");
+  RandomStream rng(1, 1);
+  const auto s = fuzz_collapsed_interval_setup(bound_options);
+  const MassEstimate e =
+      est->estimate(Gaussian(VectorXd::Zero(3), kFuzzVar * MatrixXd::Identity(3, 3)),
+                    LinearConstraints{s->region_A, s->region_lower, s->region_upper}, rng);
+  CHECK(e.error_kind == ErrorKind::kUpperBound);
+  CHECK(e.log_upper_bound >= log_exact);
+  CHECK(e.log_upper_bound <= log_exact + 2.0);
+  // The exact sampler accepts (acceptance ℓ / exp(ψ*) ≥ e⁻²) and sees no weight above ψ*.
+  TiltingSampler sampler;
+  RandomStream srng(2, 2);
+  const TruncatedDraws draws = sampler.sample_with(
+      *s, Gaussian(VectorXd::Zero(3), kFuzzVar * MatrixXd::Identity(3, 3)), 200, srng);
+  CHECK(draws.accepted == 200);
+  CHECK(draws.bound_violations == 0);
 }
 
 // Finding 4 of the fuzz runs (fuzz/corpus/fuzz_censored/finding-glpk-cycling, a node of the tree

@@ -1158,12 +1158,14 @@ TiltingSetup weighted_majorant(const TiltingSetup& s, const Eigen::VectorXd& y, 
 }
 
 // sup_y ψ(y, μ) for fixed μ of a set-up whose ψ is smooth in y (a weighted_majorant): damped
-// Newton ascent on the concave ψ(·, μ) from y, stopped when the Newton decrement
+// Newton ascent on the concave ψ(·, μ) from *y_io, stopped when the Newton decrement
 // λ² = gᵀ(−H)⁻¹g falls to 1e-12 (1 + |ψ|). Then *sup = ψ + λ² (the quadratic model puts the
-// supremum λ²/2 above ψ). False when no maximiser is found (e.g. ψ(·, μ) unbounded above).
-bool maximize_over_y(const TiltingSetup& m, const Eigen::VectorXd& mu, Eigen::VectorXd y,
+// supremum λ²/2 above ψ: an estimate, not a bound; linearized_bound at *y_io is the bound).
+// False when no maximiser is found (e.g. ψ(·, μ) unbounded above).
+bool maximize_over_y(const TiltingSetup& m, const Eigen::VectorXd& mu, Eigen::VectorXd* y_io,
                      int max_iterations, double* sup, int* iterations) {
   const int p = m.pivots - 1;
+  Eigen::VectorXd& y = *y_io;  // the last accepted iterate on return, converged or not
   double psi = -kInf, psi2;
   Eigen::VectorXd F, F2;
   Eigen::MatrixXd J, J2;
@@ -1197,13 +1199,125 @@ bool maximize_over_y(const TiltingSetup& m, const Eigen::VectorXd& mu, Eigen::Ve
   }
 }
 
+// A box containing the first p coordinates of every proposal: y_k lies in its merged interval
+// [a_k(y_<k), b_k(y_<k)], and over the box of y_<k, a_k ≥ max over its pieces of the piece's
+// minimum and b_k ≤ min of the maxima (interval arithmetic, widened by a relative 1e-12 for
+// rounding). Sides may be infinite.
+void support_box(const TiltingSetup& s, int p, Eigen::VectorXd* lo, Eigen::VectorXd* hi) {
+  lo->setConstant(p, -kInf);
+  hi->setConstant(p, kInf);
+  for (int k = 0; k < p; ++k) {
+    for (int q = s.group_begin[k]; q < s.group_begin[k + 1]; ++q) {
+      // The range [smin, smax] of the shift coef · y_<k over the box, and its magnitude.
+      double smin = 0.0, smax = 0.0, mag = 0.0;
+      for (int j = 0; j < k; ++j) {
+        const double c = s.coef(q, j);
+        if (c == 0.0) continue;
+        const double u = c * (*lo)[j], v = c * (*hi)[j];
+        smin += std::min(u, v);
+        smax += std::max(u, v);
+        mag += std::max(std::abs(u), std::abs(v));
+      }
+      if (std::isfinite(s.lower[q])) {
+        const double a = s.lower[q] - smax;
+        (*lo)[k] = std::max((*lo)[k], a - 1e-12 * (std::abs(s.lower[q]) + mag));
+      }
+      if (std::isfinite(s.upper[q])) {
+        const double b = s.upper[q] - smin;
+        (*hi)[k] = std::min((*hi)[k], b + 1e-12 * (std::abs(s.upper[q]) + mag));
+      }
+    }
+  }
+}
+
+// The concavity certificate. m's ψ(·, μ) is concave and majorises s's, and g is its gradient at
+// y (m = s: the gradient of the active pieces' ψ, which majorises ψ and touches it at y; m = a
+// weighted_majorant: its own). Then ψ(y', μ) ≤ ψ_m(y, μ) + g·(y' − y) for every y', so over the
+// support box [lo, hi] of the proposals sup ψ(·, μ) ≤ ψ_m(y, μ) + Σ_j max(g_j (lo_j − y_j),
+// g_j (hi_j − y_j)), plus a relative 1e-12 for rounding: a bound for any y and μ, tight when
+// y maximises ψ_m(·, μ). +∞ when ψ_m is not finite at y or the box is open where g points.
+double linearized_bound(const TiltingSetup& m, const Eigen::VectorXd& y, const Eigen::VectorXd& mu,
+                        const Eigen::VectorXd& lo, const Eigen::VectorXd& hi) {
+  const int p = m.pivots - 1;
+  double psi = -kInf;
+  Eigen::VectorXd F;
+  if (!tilting_psi_system(m, y, mu, &psi, &F, nullptr) || !std::isfinite(psi)) return kInf;
+  double rise = 0.0, mag = std::abs(psi);
+  for (int j = 0; j < p; ++j) {
+    const double g = F[j];
+    if (g == 0.0) continue;
+    const double t = g > 0.0 ? g * (hi[j] - y[j]) : g * (lo[j] - y[j]);
+    if (!std::isfinite(t)) return kInf;
+    rise += std::max(t, 0.0);  // y may lie outside the box: never credit a negative rise
+    mag += std::abs(t);
+  }
+  return psi + rise + 1e-12 * mag;
+}
+
+// The concavity certificate on a trust region, for directions in which the support box is
+// open. D = {y + L u : ‖u‖_∞ ≤ R}, L = C⁻ᵀ with C Cᵀ = −∇²_y ψ_m (D is about R Newton units
+// wide). If at the centre c of every face of D the linearisation of ψ_m (valid on the whole
+// face by concavity) stays below ψ_m(y, μ), then ψ_m is below ψ_m(y, μ) on ∂D, hence outside D
+// too (on the segment from y to a point y' outside D, concavity puts ψ_m(y') below the value
+// where the segment leaves D), and inside D it is at most ψ_m(y, μ) + R ‖Lᵀ∇ψ_m(y)‖₁. Tries
+// R = 1, 4, 0.25; +∞ when none qualifies (ψ_m not strictly concave, or sup at infinity).
+double trust_region_bound(const TiltingSetup& m, const Eigen::VectorXd& y,
+                          const Eigen::VectorXd& mu) {
+  const int p = m.pivots - 1;
+  double psi = -kInf;
+  Eigen::VectorXd F;
+  Eigen::MatrixXd J;
+  if (p < 1 || !tilting_psi_system(m, y, mu, &psi, &F, &J) || !std::isfinite(psi)) return kInf;
+  const Eigen::MatrixXd negH = -J.topLeftCorner(p, p);
+  const Eigen::LLT<Eigen::MatrixXd> llt(negH);
+  if (llt.info() != Eigen::Success) return kInf;
+  const Eigen::MatrixXd L =
+      llt.matrixU().solve(Eigen::MatrixXd::Identity(p, p));  // U⁻¹ = C⁻ᵀ, U = Cᵀ
+  if (!L.allFinite()) return kInf;
+  const double inner = (L.transpose() * F.head(p)).lpNorm<1>();
+  Eigen::VectorXd Fc;
+  for (const double R : {1.0, 4.0, 0.25}) {
+    bool below = true;
+    for (int j = 0; j < p && below; ++j) {
+      for (const double sign : {1.0, -1.0}) {
+        const Eigen::VectorXd c = y + sign * R * L.col(j);
+        double psi_c = -kInf;
+        if (!tilting_psi_system(m, c, mu, &psi_c, &Fc, nullptr) || !std::isfinite(psi_c)) {
+          below = false;  // no linearisation at c (outside ψ_m's domain)
+          break;
+        }
+        Eigen::VectorXd gu = L.transpose() * Fc.head(p);
+        gu[j] = 0.0;
+        const double face = psi_c + R * gu.lpNorm<1>();
+        if (!(face + 1e-12 * (std::abs(psi_c) + R * gu.lpNorm<1>()) < psi)) {
+          below = false;
+          break;
+        }
+      }
+    }
+    if (below) return psi + R * inner + 1e-12 * (std::abs(psi) + R * inner);
+  }
+  return kInf;
+}
+
 // The certified bound ψ* ≥ sup_y ψ(y, μ*) over the proposal's support (docs/design.md §3.5),
-// and s->kkt_residual. After Newton on the exact system ψ(y*, μ*) is the supremum: the active
-// pieces' ψ is concave in y, majorises ψ and is stationary at y*. Otherwise (a homotopy, or no
-// convergence) the supremum of a weighted majorant of ψ(·, μ*) (weights at y*, temperature
-// τ_final) certifies it, kept at least ψ_τ(y*, μ*) plus the smoothed limits' lift at y*. If
-// that fails too, the tilt is dropped: with μ = 0 every factor of the weight is a probability,
-// so ψ(y, 0) ≤ log(Φ(b₀) − Φ(a₀)) (the first group's interval, independent of y).
+// and s->kkt_residual. ψ(y, μ) at a point that is not the saddle point is no bound: ℓ ≤
+// sup_y exp ψ(y, μ) holds for every μ (Botev 2017, eq. (10), with μ only deciding how tight),
+// but ψ(y, μ) equals that supremum only where y maximises ψ(·, μ), i.e. where ∇_y ψ = 0 (on the
+// concave active pieces); with ∇_y ψ ≠ 0 it is strictly below the supremum, and may be below ℓ
+// (a fuzz finding: KKT residual 2.7e4, ψ 3.05 nats below log ℓ). So:
+//  * after Newton on the exact system (‖∇ψ‖_∞ ≤ tolerance, 1e-10) ψ(y*, μ*) is the supremum:
+//    the active pieces' ψ is concave in y, majorises ψ and is stationary at y*;
+//  * otherwise (a homotopy, or no convergence) the smallest of three concavity certificates,
+//    each valid whatever the solve: linearized_bound at (y*, μ*) with the exact ψ, and, at the
+//    end of the Newton ascent with μ* fixed on a weighted majorant of ψ(·, μ*) (weights at y*,
+//    temperature τ_final), where the gradient is small, linearized_bound and
+//    trust_region_bound (for supports open where the gradient points), both then close to
+//    that majorant's supremum;
+//  * if the untilted certificate is smaller, the tilt is dropped: with μ = 0 every factor of the
+//    weight is a probability, so ψ(y, 0) ≤ log(Φ(b₀) − Φ(a₀)) (the first group's interval,
+//    independent of y).
+// So ψ* bounds every proposal's log-weight up to rounding, whatever the solve.
 double certified_log_bound(const Eigen::VectorXd& y, Eigen::VectorXd* mu, double tau_final,
                            TiltingSetup* s) {
   const int r = s->pivots, p = r - 1;
@@ -1212,37 +1326,21 @@ double certified_log_bound(const Eigen::VectorXd& y, Eigen::VectorXd* mu, double
   tilting_psi_system(*s, y, *mu, &psi, &F, nullptr);
   s->kkt_residual = F.size() ? F.lpNorm<Eigen::Infinity>() : 0.0;
   if (s->solve == TiltingSolve::kNewton) return psi;
-  double bound = psi;
-  if (tau_final > 0.0) {
-    double psi_tau = -kInf;
-    tilting_psi_system(*s, y, *mu, &psi_tau, nullptr, nullptr, tau_final);
-    double lift = 0.0;
-    for (int k = 0; k < r; ++k) {
-      int na = 0, nb = 0;
-      for (int q = s->group_begin[k]; q < s->group_begin[k + 1]; ++q) {
-        na += std::isfinite(s->lower[q]);
-        nb += std::isfinite(s->upper[q]);
-      }
-      double a, b;
-      s->interval(k, y.data(), &a, &b);
-      const double mk = k < p ? (*mu)[k] : 0.0;
-      const TruncatedMoments t = truncated_moments(a - mk, b - mk);
-      lift += tau_final *
-              ((na > 1 ? std::log(na) * t.alpha : 0.0) + (nb > 1 ? std::log(nb) * t.beta : 0.0));
-    }
-    bound = std::max(psi, psi_tau + lift);
-  }
+  Eigen::VectorXd lo, hi;
+  support_box(*s, p, &lo, &hi);
+  double tilted = linearized_bound(*s, y, *mu, lo, hi);
+  const TiltingSetup majorant = weighted_majorant(*s, y, tau_final);
+  Eigen::VectorXd y_end = y;
+  double sup = kInf;
+  maximize_over_y(majorant, *mu, &y_end, kMajorantIterations, &sup, &s->newton_iterations);
+  tilted = std::min({tilted, linearized_bound(majorant, y_end, *mu, lo, hi),
+                     trust_region_bound(majorant, y_end, *mu)});
   double a, b;
   s->interval(0, y.data(), &a, &b);
   const double untilted = log_tn_mass(a, b);
-  double sup = kInf;
-  if (maximize_over_y(weighted_majorant(*s, y, tau_final), *mu, y, kMajorantIterations, &sup,
-                      &s->newton_iterations) &&
-      std::max(bound, sup) <= untilted)
-    return std::max(bound, sup);
-  // The tilted certificate failed or is looser than the untilted one (an unconverged μ* can
-  // make the majorant's supremum astronomically loose): drop the tilt, which keeps the bound
-  // certified and the smaller of the two.
+  if (tilted <= untilted) return tilted;
+  // The tilted certificates are looser than the untilted one (an unconverged μ* can make them
+  // astronomically loose) or infinite: drop the tilt.
   mu->setZero();
   return untilted;
 }

@@ -43,14 +43,23 @@
 // ascent with Armijo backtracking; φ_τ = −∞ outside the region and tends to −∞ at its boundary
 // (a log-barrier), so iterates stay interior, and its maximiser is the saddle point (∇φ = ∇_y ψ
 // at μ(y), by the envelope theorem). Any μ keeps the estimator unbiased.
-// The certified bound. After Newton on the exact system, ψ* = ψ(y*, μ*) is sup_y ψ(y, μ*): the
-// active pieces' ψ is concave in y, majorises ψ and is stationary at y*. Otherwise (a homotopy,
-// or no convergence) ψ* is the supremum over y of a majorant of ψ(·, μ*) — each group's limits
-// replaced by one convex combination of its pieces' limits (weights: the soft-max at y*), which
-// is smooth and concave in y — found by Newton ascent with μ* fixed (at least ψ_τ(y*, μ*) plus
-// the smoothed limits' lift at y*); if that ascent fails, μ* = 0, whose weight is a product of
-// probabilities, and ψ* = the log mass of the first group's interval. So every proposal's
-// log-weight is ≤ ψ* (up to rounding) whatever the solve. Iterations of all stages are counted.
+//
+// The certified bound. ℓ ≤ sup_y exp ψ(y, μ) holds for every μ (the tilt only decides how
+// tight), but ψ(y, μ) itself is that supremum only where y maximises the concave ψ(·, μ), i.e.
+// where ∇_y ψ = 0: at a point that is not the saddle point it is no bound (a fuzz finding: KKT
+// residual 2.7e4, ψ 3.05 nats below log ℓ). After Newton on the exact system
+// (‖∇ψ‖_∞ ≤ 1e-10), ψ* = ψ(y*, μ*) is the supremum: the active pieces' ψ is concave in y,
+// majorises ψ and is stationary at y*. Otherwise (a homotopy, or no convergence) ψ* is the
+// smallest of concavity certificates, each valid at any point and tilt: ψ_m(y, μ*) plus the
+// maximum of ∇ψ_m(y)·(y' − y) over a box containing the proposals' support, with ψ_m the active
+// pieces' ψ at y*, or a smooth concave majorant of ψ(·, μ*) (each group's limits replaced by one
+// convex combination of its pieces' limits) at the end of a Newton ascent with μ* fixed; and,
+// for supports open where the gradient points, the same over a trust region of about one Newton
+// unit around that end point, used when the majorant is below its centre value on the region's
+// boundary (checked by the linearisation at each face centre). If the untilted certificate is
+// smaller, μ* = 0, whose weight is a product of probabilities, and ψ* = the log mass of the
+// first group's interval. So every proposal's log-weight is ≤ ψ* (up to rounding) whatever the
+// solve. Iterations of all stages are counted.
 //
 // ── The extension to m > d (and to rank(B) < m): merged-interval tilting ────────────────────
 // Options considered (datasets/cdf-cases/README.md): (a) merged-interval tilting after Genz's
