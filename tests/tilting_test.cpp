@@ -363,22 +363,20 @@ namespace {
 // The fuzz finding's case: d = 3, σ² = 9.3e-10 I, a region about 33 000 σ out.
 constexpr double kFuzzVar = 9.313225746154785e-10;
 constexpr double kFuzzA0 = 0.007872581481933594, kFuzzA1 = -0.001231551170349121;
-std::shared_ptr<const TiltingSetup> fuzz_collapsed_interval_setup() {
+std::shared_ptr<const TiltingSetup> fuzz_collapsed_interval_setup(
+    const TiltingOptions& options = {}) {
   MatrixXd A(3, 3);
   A << -0.0, -0.04088592529296875, -0.0,  //
       kFuzzA0, kFuzzA1, -1.0,             //
       -kFuzzA0, -kFuzzA1, 1.0;
   const VectorXd b = (VectorXd(3) << -0.0024971961975097656, -1.0, 92.0546875).finished();
   const Gaussian g(VectorXd::Zero(3), kFuzzVar * MatrixXd::Identity(3, 3));
-  return prepare_tilting(g, upper_rows(A, b));
+  return prepare_tilting(g, upper_rows(A, b), options);
 }
 
-}  // namespace
-
-TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapses an interval",
-          "[tilting]") {
+// The Gauss–Kronrod ground truth of that case, log P (see above).
+double fuzz_collapsed_interval_log_exact() {
   const double sigma = std::sqrt(kFuzzVar), a0 = kFuzzA0, a1 = kFuzzA1;
-
   const double t0 = 0.0024971961975097656 / 0.04088592529296875;
   auto log_upper_tail = [](double z) {  // log Φ̄(z), z ≫ 1
     const double r = 1.0 / (z * z);
@@ -394,7 +392,14 @@ TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapse
   const double L0 = log_integrand(0.0);
   const double integral = boost::math::quadrature::gauss_kronrod<double, 61>::integrate(
       [&](double u) { return std::exp(log_integrand(u) - L0); }, 0.0, 0.05, 15, 1e-13);
-  const double log_exact = L0 + std::log(integral);
+  return L0 + std::log(integral);
+}
+
+}  // namespace
+
+TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapses an interval",
+          "[tilting]") {
+  const double log_exact = fuzz_collapsed_interval_log_exact();
   REQUIRE(log_exact < -5e8);
 
   const auto s = fuzz_collapsed_interval_setup();
@@ -402,21 +407,132 @@ TEST_CASE("fuzz finding: far tail with a tiny covariance where the tilt collapse
   RandomStream rng(3, 3);
   const MassEstimate e = tilting_estimate(*s, 2000, rng);
   CHECK(std::isfinite(e.log_probability));
-  CHECK(std::abs(e.log_probability - log_exact) <= 1e-2);  // 2e-11 relative
-  CHECK(e.log_upper_bound >= log_exact - 1e-2);            // certified: never below the truth
+  CHECK(e.reliable());
+  // Within 3 of its standard errors (3.2 % at these 2 000 proposals: the tilt is the
+  // unconverged μ*, whose certified bound is 1.7 nats above the truth).
+  CHECK(std::abs(e.log_probability - log_exact) <= 3.0 * e.relative_error);
+  CHECK(e.log_upper_bound >= log_exact);  // certified: never below the truth
 }
 
-// Known open problem, kept visible ([!mayfail]: reported, does not fail the run): on the fuzz
-// finding above the smoothing homotopy now ends at an unconverged saddle point whose tilted
-// certificate is loose, and the bound falls back to the untilted one, valid but ~1.9e6 nats
-// above the truth (it was within 1 nat before the homotopy skipped failed stages).
-TEST_CASE("fuzz finding: the certified bound is tight on the collapsed-interval case",
-          "[tilting][!mayfail]") {
-  const auto s = fuzz_collapsed_interval_setup();
-  REQUIRE(s);
-  RandomStream rng(3, 3);
-  const MassEstimate e = tilting_estimate(*s, 2000, rng);
-  CHECK(e.log_upper_bound <= e.log_probability + 1.0);
+// Finding 2 of the fuzz runs (README.md, "Hardening"): on that case the saddle-point solve does
+// not converge (homotopy with the reduced ascent, KKT residual 2.7e4), and ψ at the point it
+// ends on is 3.05 nats below log P: ψ(y, μ) is a bound only where y maximises ψ(·, μ). It was
+// once reported as the certified bound; then replaced by the untilted bound, valid but 1.9e6
+// nats loose (so the tilting sampler and the bound-trials law could never accept there). The
+// concavity certificates (tilting.cpp, certified_log_bound) give a valid bound within 2 nats.
+TEST_CASE("fuzz finding: tilting-bound's certificate on an unconverged saddle point", "[tilting]") {
+  const double log_exact = fuzz_collapsed_interval_log_exact();
+  TiltingOptions bound_options;  // the tilting-bound estimator's set-up: no LPs
+  bound_options.prefer_facets = false;
+  bound_options.tighten_projection = false;
+  for (const TiltingOptions& options : {bound_options, TiltingOptions{}}) {
+    CAPTURE(options.prefer_facets);
+    const auto s = fuzz_collapsed_interval_setup(options);
+    REQUIRE(s->pivots == 2);
+    CHECK(s->solve == TiltingSolve::kFallback);
+    CHECK(s->kkt_residual > 1e3);
+    // ψ at the unconverged point is not a bound.
+    double psi = 0.0;
+    REQUIRE(tilting_psi_system(*s, s->y_star.head(1), s->mu_star.head(1), &psi, nullptr, nullptr));
+    CHECK(psi < log_exact - 3.0);
+    // The certified bound is valid and tight.
+    CHECK(s->psi_star >= log_exact);
+    CHECK(s->psi_star <= log_exact + 2.0);
+  }
+  const auto est = make_mass_estimator("tilting-bound");
+  RandomStream rng(1, 1);
+  const auto s = fuzz_collapsed_interval_setup(bound_options);
+  const MassEstimate e =
+      est->estimate(Gaussian(VectorXd::Zero(3), kFuzzVar * MatrixXd::Identity(3, 3)),
+                    LinearConstraints{s->region_A, s->region_lower, s->region_upper}, rng);
+  CHECK(e.error_kind == ErrorKind::kUpperBound);
+  CHECK(e.log_upper_bound >= log_exact);
+  CHECK(e.log_upper_bound <= log_exact + 2.0);
+  // The exact sampler accepts (acceptance ℓ / exp(ψ*) ≥ e⁻²) and sees no weight above ψ*.
+  TiltingSampler sampler;
+  RandomStream srng(2, 2);
+  const TruncatedDraws draws = sampler.sample_with(
+      *s, Gaussian(VectorXd::Zero(3), kFuzzVar * MatrixXd::Identity(3, 3)), 200, srng);
+  CHECK(draws.accepted == 200);
+  CHECK(draws.bound_violations == 0);
+}
+
+// Finding 4 of the fuzz runs (fuzz/corpus/fuzz_censored/finding-glpk-cycling, a node of the tree
+// of that input): in white coordinates the columns range over 0.18 and 1e7, and a unit row has
+// entries 1, 5e-8 and 2.5e-8. GLPK's primal simplex, unscaled and without a pivot limit, cycled
+// for ever in the facet LP (a "numerical instability" restart of phase II every 3 pivots), then
+// in the projection and interior-point LPs. glpk_solve (lp.hpp) stops each attempt at its pivot
+// limit and retries with GLPK's scaling, which solves all 14 LPs.
+namespace {
+struct GlpkCyclingCase {
+  Gaussian g;
+  LinearConstraints region;
+};
+GlpkCyclingCase glpk_cycling_case() {
+  const VectorXd mean = (VectorXd(3) << -1.0, 1.27978515625, 0.022609710693359375).finished();
+  const VectorXd sd =
+      (VectorXd(3) << 1.12841796875, 0.014863014221191406, 6.0319900512695312e-05).finished();
+  MatrixXd A(5, 3);
+  A << 1, 0, 0,  //
+      0, 1, 0,   //
+      0, 0, 1,   //
+      -0.0, 0.400604248046875, 501.4375, -122.39483642578125, 0.00047150680620688945,
+      0.057549655437469482;
+  const VectorXd lower =
+      (VectorXd(5) << -1.1558837890625, 1.27978515625, -634.60239028930664, -kInf, -kInf)
+          .finished();
+  const VectorXd upper = (VectorXd(5) << -0.9556732177734375, 129.52978515625, 0.97695541381835938,
+                          0.0033679008483886719, 111.02091949813882)
+                             .finished();
+  return {Gaussian::from_std(mean, sd), LinearConstraints{A, lower, upper}};
+}
+}  // namespace
+
+TEST_CASE("fuzz finding: GLPK cycles on the set-up LPs of a badly scaled region", "[tilting]") {
+  const GlpkCyclingCase c = glpk_cycling_case();
+  const auto s = prepare_tilting(c.g, c.region);  // hung in glp_simplex before the pivot limit
+  CHECK(s->lp_solves == 14);
+  CHECK(s->lp_failures == 0);  // every LP solved after the scaled retry
+  CHECK_FALSE(s->is_empty());
+  CHECK_FALSE(s->emptiness_undecided);
+  CHECK(std::isfinite(s->psi_star));
+}
+
+TEST_CASE("an LP that fails never makes a region empty", "[tilting]") {
+  // Pivot limit 1: every LP of the set-up fails (kError), including the interior-point LP that
+  // this region needs. Before, that failure read as an empty region (the node would be dead).
+  const GlpkCyclingCase c = glpk_cycling_case();
+  TiltingOptions options;
+  options.lp_iteration_limit = 1;
+  const auto s = prepare_tilting(c.g, c.region, options);
+  CHECK(s->lp_failures == s->lp_solves);
+  CHECK(s->lp_failures > 0);
+  CHECK_FALSE(s->is_empty());
+  CHECK(s->emptiness_undecided);
+  CHECK(s->solve == TiltingSolve::kNotConverged);
+  CHECK(s->mu_star.isZero());  // untilted: ψ* = the first interval's log mass bounds every weight
+  CHECK(std::isfinite(s->psi_star));
+  const TiltingEstimator est({.samples = 1000}, options);
+  RandomStream rng(4, 4);
+  const MassEstimate e = est.estimate(c.g, c.region, rng);
+  CHECK(e.status == MassStatus::kOk);
+  CHECK_FALSE(e.reliable());
+
+  // Where the GGE point is inside, failed LPs only lose the facet preference and the
+  // projection rows: the estimate stays right (the P5-like triangle with a redundant row).
+  MatrixXd T(4, 2);
+  T << -1, 0, 0, -1, 1, 1, 1, 2;
+  const LinearConstraints tri = upper_rows(T, (VectorXd(4) << -4, -4, 9, 30).finished());
+  const auto ok = prepare_tilting(standard(2), tri);
+  const auto failed = prepare_tilting(standard(2), tri, options);
+  CHECK(ok->lp_failures == 0);
+  CHECK(failed->lp_failures > 0);
+  CHECK(failed->solve == TiltingSolve::kNewton);
+  RandomStream r1(5, 5), r2(5, 5);
+  const MassEstimate e1 = tilting_estimate(*ok, 20000, r1);
+  const MassEstimate e2 = tilting_estimate(*failed, 20000, r2);
+  CHECK(std::abs(e1.log_probability - e2.log_probability) <=
+        kZ * std::hypot(e1.relative_error, e2.relative_error));
 }
 
 TEST_CASE("m > d polytopes: orderings P8, P9 and triangles, simplex, cut cube", "[tilting]") {
