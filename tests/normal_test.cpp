@@ -4,6 +4,7 @@
 // (Kolmogorov–Smirnov in every regime of Botev's trandn).
 #include "constellation/normal.hpp"
 
+#include <algorithm>
 #include <boost/math/special_functions/erf.hpp>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -142,6 +143,35 @@ TEST_CASE("normal quantiles round-trip", "[normal]") {
   CHECK_THAT(normal_quantile(0.975), WithinRel(1.959963984540054, 1e-15));
   CHECK(normal_quantile(0.5) == 0.0);
   CHECK_THAT(normal_quantile(1e-300), WithinRel(-37.0470962993611992, 1e-14));
+}
+
+TEST_CASE("normal_quantile_fast (AS 241) against normal_quantile and 40-digit values", "[normal]") {
+  // Over the whole range down to 1e-300, both tails: relative error ≤ 2e-15 (measured 1e-15).
+  double worst = 0.0;
+  for (double lp = -300.0; lp <= -0.302; lp += 0.01) {
+    const double p = std::pow(10.0, lp);
+    for (double q : {p, 1.0 - p}) {
+      if (!(q < 1.0)) continue;
+      const double ref = normal_quantile(q);
+      worst = std::max(worst, std::abs(normal_quantile_fast(q) - ref) / std::abs(ref));
+    }
+  }
+  for (int i = 1; i < 20000; ++i) {
+    const double p = i / 20000.0;
+    const double ref = normal_quantile(p);
+    worst = std::max(worst, ref == 0.0 ? std::abs(normal_quantile_fast(p))
+                                       : std::abs(normal_quantile_fast(p) - ref) / std::abs(ref));
+  }
+  CHECK(worst <= 2e-15);
+  // mpmath at 60 digits (root of log Φ(x) = log p).
+  CHECK_THAT(normal_quantile_fast(1e-10), WithinRel(-6.3613409024040562047, 2e-15));
+  CHECK_THAT(normal_quantile_fast(1e-100), WithinRel(-21.273453560965324295, 2e-15));
+  CHECK_THAT(normal_quantile_fast(0.3), WithinRel(-0.52440051270804078404, 2e-15));
+  CHECK_THAT(normal_quantile_fast(0.75), WithinRel(0.67448975019608174320, 2e-15));
+  CHECK_THAT(normal_quantile_fast(1e-300), WithinRel(-37.047096299361199237, 2e-15));
+  CHECK(normal_quantile_fast(0.5) == 0.0);
+  // Below 1e-300 it defers to normal_quantile.
+  CHECK(normal_quantile_fast(1e-310) == normal_quantile(1e-310));
 }
 
 namespace {

@@ -21,6 +21,9 @@ constexpr double kSqrt2 = std::numbers::sqrt2;
 // A row's remaining part (columns ≥ i) below this norm is zero: the row belongs to an earlier
 // group. Rows have unit norm and the reflections preserve it, so this is relative.
 constexpr double kZeroTail = 1e-12;
+// A bound of the relative rounding error of an estimate: D − 1 ≤ 31 factors of a few ulps each
+// and erfc's argument rounding (≤ 1.6e-13 relative at the −36 cut-off, interval_linear).
+constexpr double kRoundingRelativeError = 1e-12;
 // The reliability rule's far-tail sign (genz.hpp): fewer effective points per shift than this.
 // Measured at default settings (2 039 points per shift) on datasets/cdf-cases: the cases whose
 // bar failed had 1.1–12 (P8_d10/d12, B8_d20, B10, B12, P9_d10), those whose bar held ≥ 32 (B11)
@@ -84,14 +87,58 @@ double interval_and_draw(double a, double b, double w, double& y) {
   return lp;
 }
 
+// The fast path of interval_and_draw: Φ(b) − Φ(a) in plain double, no logarithm, and the
+// draw by normal_quantile_fast (AS 241) instead of Boost's erfc_inv; `y` may be null (the last
+// variable, nothing to draw). Returns false where the interval lies beyond double range
+// (Φ(b) < 1e-284 after the flip), and the caller takes the log path. Accuracy budget: the
+// integrand's value is a product of D − 1 ≤ 31 such factors, each with a relative error of a
+// few ulps where the log path has about one (erfc without normal_cdf's argument correction:
+// ≤ 1.6e-13 relative at the −36 cut-off, as in interval_and_draw); the draw's relative error is
+// ≤ 2e-15 (normal_test). Both are far below the ≥ 1e-9 relative errors a 3σ lattice bar ever
+// reaches, and the mean stays unbiased up to that rounding.
+inline bool interval_linear(double a, double b, double w, double& p, double* y) {
+  const bool flip = a + b > 0.0;
+  if (flip) {
+    const double t = a;
+    a = -b;
+    b = -t;
+    w = 1.0 - w;
+  }
+  double draw;
+  if (b <= 0.0) {
+    if (!(b > -36.0)) return false;
+    const double pa = a == -kInf ? 0.0 : 0.5 * std::erfc(-a * kInvSqrt2);  // one-sided rows
+    const double pb = 0.5 * std::erfc(-b * kInvSqrt2);
+    p = pb - pa;
+    if (y == nullptr) return true;
+    draw = normal_quantile_fast(pa + w * p);
+  } else {
+    // a < 0 < b with |a| ≥ b. 1 − Φ(a) − Φ(−b) is exact to ~1e-16 absolutely; below ¼ (a
+    // narrow interval about 0) the sum of two erf keeps the relative precision.
+    const double pa = a == -kInf ? 0.0 : 0.5 * std::erfc(-a * kInvSqrt2);  // Φ(a)
+    const double qb = 0.5 * std::erfc(b * kInvSqrt2);                      // Φ(−b)
+    p = 1.0 - pa - qb;
+    if (p < 0.25) p = 0.5 * (std::erf(b * kInvSqrt2) + std::erf(-a * kInvSqrt2));
+    if (y == nullptr) return true;
+    const double lower_mass = pa + w * p;          // Φ(y)
+    const double upper_mass = qb + (1.0 - w) * p;  // Φ(−y)
+    draw = lower_mass <= upper_mass ? normal_quantile_fast(lower_mass)
+                                    : -normal_quantile_fast(upper_mass);
+  }
+  draw = std::clamp(draw, a, b);
+  *y = flip ? -draw : draw;
+  return true;
+}
+
 // The reduction in flat arrays for the integrand.
 struct Plan {
-  int D = 0;
-  std::vector<double> coef;  // rows × D, row-major
+  int D = 0, rows = 0;
+  std::vector<double> coef;      // rows × D, row-major
+  std::vector<double> coef_col;  // the same, column-major (D × rows), for the fast integrand
   std::vector<double> lo, hi;
   std::vector<int> begin;  // D + 1
-  // Every group has one row: the integrand has no kinks (no max/min among a group's limits
-  // switches), so the lattice points are tent-transformed (see lattice_to_w).
+  // The lattice points are tent-transformed (see lattice_to_w) unless a group merges rows and
+  // the lattice is one-dimensional (D = 2).
   bool tent = false;
 };
 
@@ -103,12 +150,19 @@ Plan make_plan(const GenzReduction& red) {
   for (int r = 0; r < m; ++r)
     for (int k = 0; k < red.group[r]; ++k)
       p.coef[static_cast<std::size_t>(r * p.D + k)] = red.coeffs(r, k);
+  p.rows = m;
+  p.coef_col.assign(p.coef.size(), 0.0);
+  for (int r = 0; r < m; ++r)
+    for (int k = 0; k < p.D; ++k)
+      p.coef_col[static_cast<std::size_t>(k * m + r)] =
+          p.coef[static_cast<std::size_t>(r * p.D + k)];
   p.lo.assign(red.lower.data(), red.lower.data() + m);
   p.hi.assign(red.upper.data(), red.upper.data() + m);
   p.begin = red.group_begin;
-  p.tent = true;
+  bool merged = false;
   for (std::size_t j = 0; j + 1 < p.begin.size(); ++j)
-    p.tent = p.tent && p.begin[j + 1] - p.begin[j] == 1;
+    merged = merged || p.begin[j + 1] - p.begin[j] > 1;
+  p.tent = !merged || p.D - 1 >= 2;
   return p;
 }
 
@@ -138,6 +192,44 @@ double log_integrand(const Plan& p, const double* w, double* y) {
   return lw;
 }
 
+// Below this the integrand's value goes to the log-space pool (ShiftSums): its square still
+// has full precision for the effective point count (no underflow before 1e-308).
+constexpr double kLinearMin = 1e-140;
+
+// The integrand at w: true with its value f in plain double when every factor is in double
+// range and f ≥ kLinearMin (the common case: no log or exp per point), else false with its log
+// in `v` from log_integrand (far tails, masses below the smallest double). y holds D + rows
+// doubles: the draws, then every row's partial sum Σ_{k<j} c_rk y_k, updated column by column
+// after each draw (contiguous over the later groups' rows) instead of one dot product per row.
+inline bool integrand(const Plan& p, const double* w, double* y, double& f, double& v) {
+  const int m = p.rows;
+  double* sum = y + p.D;
+  std::fill(sum, sum + m, 0.0);
+  f = 1.0;
+  for (int j = 0; j < p.D; ++j) {
+    double a = -kInf, b = kInf;
+    for (int r = p.begin[j]; r < p.begin[j + 1]; ++r) {
+      a = std::max(a, p.lo[r] - sum[r]);
+      b = std::min(b, p.hi[r] - sum[r]);
+    }
+    if (!(a < b)) {
+      f = 0.0;
+      return true;
+    }
+    const bool last = j == p.D - 1;
+    double pj;
+    if (!interval_linear(a, b, w[j], pj, last ? nullptr : &y[j])) break;
+    f *= pj;
+    if (!(f >= kLinearMin)) break;
+    if (last) return true;
+    const double* c = &p.coef_col[static_cast<std::size_t>(j * m)];
+    const double yj = y[j];
+    for (int r = p.begin[j + 1]; r < m; ++r) sum[r] += c[r] * yj;
+  }
+  v = log_integrand(p, w, y);
+  return false;
+}
+
 // First 100 primes: Richtmyer's generator α_k = frac(√p_k) (Genz & Bretz 2009, §4.2.2).
 constexpr int kPrimes[] = {
     2,   3,   5,   7,   11,  13,  17,  19,  23,  29,  31,  37,  41,  43,  47,  53,  59,
@@ -155,13 +247,20 @@ double richtmyer(int k) {
 
 // The lattice coordinate as the integrand's w, kept strictly inside (0, 1): the draw at w = 0
 // with a = −∞ would be −∞. The baker's (tent) transform 1 − |2x − 1| (Genz's MVKBRV, mvtnorm)
-// only where no group merges rows (Plan::tent): the integrand has kinks wherever a merged
-// interval's active row changes, and with the tent the error over shifts becomes a rare large
-// bump on a constant offset. On the d = 2 leaves of the verify study's full tier (4 336
-// estimates) 52 were more than 12 standard errors off (P(|t₉| > 12) ≈ 8e-7 each) and the 95 %
-// intervals covered 89.7 %; without it, 0 and 91.4 % (t₉: 91.8 %). Without merged rows the
-// integrand is smooth and the tent helps: the d = 15 equicorrelated orthant (B3) at 20 000
-// points, 200 seeds: mean error 0.024 % instead of 0.082 %, worst 0.09 % instead of 0.29 %.
+// makes the integrand periodic, so that the lattice error falls faster than 1/n (Plan::tent);
+// it is left out only where a group merges rows and the lattice is one-dimensional (D = 2).
+// There the integrand has kinks wherever a merged interval's active row changes, and with the
+// tent the error over shifts became a rare large bump on a constant offset: on the d = 2 leaves
+// of the verify study's full tier (4 336 estimates) 52 were more than 12 standard errors off
+// (P(|t₉| > 12) ≈ 8e-7 each) and the 95 % intervals covered 89.7 %; without it, 0 and 91.4 %
+// (t₉: 91.8 %). With merged rows in D − 1 ≥ 2 dimensions the tent keeps the bar honest and
+// converges faster: on 28 random polytopes with d = 3 … 8 and m = d + 1 … 4d, 25 seeds each at
+// 2 000 and 20 000 points, |z| > 4 in 0.29 % / 0.71 % of the estimates (t₉: 0.31 %), none
+// above 6, against 0.43 % / 0.57 % and a largest |z| of 8.6 without it; P6 and P7 reach a
+// given error with 5–10× fewer points. (Antithetic pairs x, 1 − x on top of the tent, as MVKRSV
+// does, were heavier-tailed: |z| > 6 in 0.43 % / 0.14 %.) Without merged rows the integrand is
+// smooth and the tent helps too: the d = 15 equicorrelated orthant (B3) at 20 000 points, 200
+// seeds: mean error 0.024 % instead of 0.082 %, worst 0.09 % instead of 0.29 %.
 inline double lattice_to_w(double x) {
   constexpr double kWMin = 0x1.0p-54, kWMax = 1.0 - 0x1.0p-53;
   return std::clamp(x, kWMin, kWMax);
@@ -174,33 +273,53 @@ struct ShiftMean {
   double ess = 0.0;
 };
 
+// Sums over one shift's points: values in double range in plain double (Σf, Σf²), the others
+// in log space relative to their largest log M (Σ exp(v − M), Σ exp(2(v − M))).
+struct ShiftSums {
+  double S = 0.0, S2 = 0.0;
+  double M = -kInf, T = 0.0, T2 = 0.0;
+  void add_log(double v) {
+    if (v == -kInf) return;
+    if (v > M) {
+      const double r = std::exp(M - v);
+      T = T * r + 1.0;
+      T2 = T2 * r * r + 1.0;
+      M = v;
+    } else {
+      const double r = std::exp(v - M);
+      T += r;
+      T2 += r * r;
+    }
+  }
+  ShiftMean mean(std::int64_t n) const {
+    const double log_sum = log_add_exp(S > 0.0 ? std::log(S) : -kInf, M + std::log(T));
+    if (log_sum == -kInf) return {};
+    const double log_sum2 = log_add_exp(S2 > 0.0 ? std::log(S2) : -kInf, 2.0 * M + std::log(T2));
+    return {log_sum - std::log(static_cast<double>(n)), std::exp(2.0 * log_sum - log_sum2)};
+  }
+};
+
 // The mean of the integrand over n points x from next_point(), in log space.
 template <class NextPoint>
 ShiftMean log_mean_over_points(const Plan& p, std::int64_t n, NextPoint&& next_point,
                                std::vector<double>& w, std::vector<double>& y) {
   const int s = p.D - 1;
-  double M = -kInf, S = 0.0, S2 = 0.0;  // Σ exp(v − M), Σ exp(2(v − M))
+  ShiftSums sums;
   for (std::int64_t i = 0; i < n; ++i) {
     const std::vector<double>& x = next_point();
     for (int k = 0; k < s; ++k)
       w[static_cast<std::size_t>(k)] =
           lattice_to_w(p.tent ? 1.0 - std::abs(2.0 * x[static_cast<std::size_t>(k)] - 1.0)
                               : x[static_cast<std::size_t>(k)]);
-    const double v = log_integrand(p, w.data(), y.data());
-    if (v == -kInf) continue;
-    if (v > M) {
-      const double f = std::exp(M - v);
-      S = S * f + 1.0;
-      S2 = S2 * f * f + 1.0;
-      M = v;
+    double f, v;
+    if (integrand(p, w.data(), y.data(), f, v)) {
+      sums.S += f;
+      sums.S2 += f * f;
     } else {
-      const double f = std::exp(v - M);
-      S += f;
-      S2 += f * f;
+      sums.add_log(v);
     }
   }
-  if (M == -kInf) return {};
-  return {M + std::log(S / static_cast<double>(n)), S * S / S2};
+  return sums.mean(n);
 }
 
 // One randomly shifted estimate with n points: the Korobov lattice rule `rule` when given
@@ -269,16 +388,19 @@ void shift_statistics(const std::vector<ShiftMean>& shifts, LatticeRun& run) {
 }
 
 // The next rule's size when the error `err` of a rule of n points misses the target `tol`:
-// n (err / tol)^(1/α) with the rate α measured on the last two rules (clamped to [½, 1]; 1 before
-// there are two), times 1.2 for the noise of a 10-shift error, and at least 2n, at most 64n.
-// Predicting the size instead of doubling cuts the discarded pilot work (the estimate uses the
-// final rule's shifts alone) from about the final rule's cost to a fraction of it.
+// n (err / tol)^(1/α) with the rate α measured on the last two rules (clamped to [½, max_rate];
+// 1 before there are two), times 1.2 for the noise of a 10-shift error, and at least 2n, at
+// most 64n. Predicting the size instead of doubling cuts the discarded pilot work (the estimate
+// uses the final rule's shifts alone) from about the final rule's cost to a fraction of it.
+// max_rate is 1 for a non-periodic integrand (no tent: a lattice rule's error falls like 1/n)
+// and 2 with the tent, whose rate exceeds 1 (P6, P7 and random d = 3 polytopes: 1.0–1.6 over
+// 5 000 … 300 000 points); a clamp at 1 there overshot the target by 3–5× in error.
 std::int64_t next_rule_size(std::int64_t n, double err, double tol, std::int64_t prev_n,
-                            double prev_err) {
+                            double prev_err, double max_rate) {
   double alpha = 1.0;
   if (prev_n > 0 && prev_err > 0.0 && err > 0.0 && n > prev_n)
-    alpha =
-        std::clamp(std::log(prev_err / err) / std::log(static_cast<double>(n) / prev_n), 0.5, 1.0);
+    alpha = std::clamp(std::log(prev_err / err) / std::log(static_cast<double>(n) / prev_n), 0.5,
+                       max_rate);
   const double growth = std::clamp(1.2 * std::pow(err / tol, 1.0 / alpha), 2.0, 64.0);
   return static_cast<std::int64_t>(std::ceil(growth * static_cast<double>(n)));
 }
@@ -289,7 +411,7 @@ LatticeRun integrate_by_lattice(const Plan& plan, const EstimatorOptions& opt, R
   const int s = plan.D - 1;
   const bool lattice = s <= lattice_rule_max_dims();
   std::vector<double> alpha(static_cast<std::size_t>(s)), w(static_cast<std::size_t>(s));
-  std::vector<double> y(static_cast<std::size_t>(plan.D), 0.0);
+  std::vector<double> y(static_cast<std::size_t>(plan.D + plan.rows), 0.0);  // see integrand
   for (int k = 0; k < s; ++k) alpha[static_cast<std::size_t>(k)] = richtmyer(k);
   std::int64_t target = std::max<std::int64_t>(1, opt.samples / R);
   // Shift estimates of the current rule only: when the rule grows, the earlier (pilot) shifts
@@ -321,7 +443,7 @@ LatticeRun integrate_by_lattice(const Plan& plan, const EstimatorOptions& opt, R
     const bool met = err_rel * p <= opt.abs_error || err_rel <= opt.rel_error;
     if (!opt.has_error_target() || met || run.samples + 2 * n * R > opt.max_samples) break;
     const double err = err_rel * p;
-    const std::int64_t next = next_rule_size(n, err, tol, prev_n, prev_err);
+    const std::int64_t next = next_rule_size(n, err, tol, prev_n, prev_err, plan.tent ? 2.0 : 1.0);
     prev_n = n;
     prev_err = err;
     // Within max_samples: the largest size that fits (at least 2n, checked above).
@@ -488,7 +610,9 @@ MassEstimate GenzEstimator::estimate_impl(const Gaussian& g, const LinearConstra
   }
   est.log_probability = run.scale + std::log(run.mu);
   est.probability = std::exp(est.log_probability);
-  est.relative_error = 3.0 * std::sqrt(run.var) / run.mu;
+  // At least the integrand's rounding (interval_linear's budget): where every shift gives the
+  // same value (a constant integrand, P2b) their spread is 0 but the value is not exact.
+  est.relative_error = std::max(3.0 * std::sqrt(run.var) / run.mu, kRoundingRelativeError);
   est.error = est.relative_error * est.probability;
   apply_reliability_rule(run, est);
   return est;

@@ -19,6 +19,13 @@ double log_normal_cdf(double x);
 double log_normal_interval(double a, double b);
 // Φ⁻¹(p) for p in (0, 1) (Boost.Math erfc_inv; accurate for p down to the smallest double).
 double normal_quantile(double p);
+// Φ⁻¹(p) by Wichura's rational approximations (AS 241, PPND16, 1988), about half the cost of
+// normal_quantile: one rational function of degree 7/7 for |p − ½| ≤ 0.425, and of √(−log
+// min(p, 1 − p)) beyond. Relative error below 2e-15 against normal_quantile for p in [1e-300,
+// 1 − 1e-16] (normal_test); below 1e-300 it returns normal_quantile(p). The genz integrand's
+// inverse-CDF draws use it (genz.cpp states that budget); code that needs the last ulp or
+// the subnormal range uses normal_quantile.
+double normal_quantile_fast(double p);
 // Φ⁻¹(exp(log_p)), for probabilities below the smallest double (asymptotic inversion + Newton).
 double normal_quantile_from_log(double log_p);
 
