@@ -15,14 +15,17 @@
 //
 // QMC: a Korobov rank-1 lattice rule in D − 1 dimensions (lattice_rule.hpp; prime sizes from
 // 31 to 4.2 M points, parameters optimised offline by scripts/lattice_table.py), with the
-// baker's (tent) transform only when no group merges rows (genz.cpp says why: merged
-// intervals make kinks), `randomizations` independent uniform shifts
+// baker's (tent) transform except where a group merges rows and D = 2 (genz.cpp, lattice_to_w,
+// says why and what was measured), `randomizations` independent uniform shifts
 // from the RandomStream, and the
 // smallest tabulated size ≥ samples / randomizations points per shift. (Beyond the table's 32
 // dimensions, Richtmyer's Kronecker sequence {i α}, α_k = frac(√p_k), takes the lattice's
-// place.) Each shift's mean is formed in log space (products of interval probabilities as
-// scaled doubles, means by log-sum-exp), so masses far below the smallest double stay finite
-// in log_probability. error = 3 × the standard error over shifts (ErrorKind::kThreeSigma).
+// place.) The integrand is evaluated in plain double (Φ by erfc, the draws by AS 241:
+// normal_quantile_fast) while its value stays above 1e-140; a point beyond that goes through a
+// log-space path (log Φ differences, Boost's inverse), and each shift's mean joins both parts
+// by log-sum-exp, so masses far below the smallest double stay finite in log_probability.
+// error = 3 × the standard error over shifts (ErrorKind::kThreeSigma), at least 1e-12 relative
+// (the integrand's rounding: an integrand constant over the points has no spread).
 // With an error target, the rule grows until the target or max_samples is reached, each next
 // size predicted from the error's measured rate in n (×2 … ×64, genz.cpp next_rule_size); the
 // estimate and its error come from the shifts of the final rule alone (at the largest tabulated
