@@ -137,8 +137,8 @@ struct Plan {
   std::vector<double> coef_col;  // the same, column-major (D × rows), for the fast integrand
   std::vector<double> lo, hi;
   std::vector<int> begin;  // D + 1
-  // The lattice points are tent-transformed (see lattice_to_w) unless a group merges rows and
-  // the lattice is one-dimensional (D = 2).
+  // The lattice points are tent-transformed (see lattice_to_w) when no group merges rows, and
+  // with merged rows only in two dimensions (D = 3).
   bool tent = false;
 };
 
@@ -162,7 +162,7 @@ Plan make_plan(const GenzReduction& red) {
   bool merged = false;
   for (std::size_t j = 0; j + 1 < p.begin.size(); ++j)
     merged = merged || p.begin[j + 1] - p.begin[j] > 1;
-  p.tent = !merged || p.D - 1 >= 2;
+  p.tent = !merged || p.D - 1 == 2;
   return p;
 }
 
@@ -247,20 +247,25 @@ double richtmyer(int k) {
 
 // The lattice coordinate as the integrand's w, kept strictly inside (0, 1): the draw at w = 0
 // with a = −∞ would be −∞. The baker's (tent) transform 1 − |2x − 1| (Genz's MVKBRV, mvtnorm)
-// makes the integrand periodic, so that the lattice error falls faster than 1/n (Plan::tent);
-// it is left out only where a group merges rows and the lattice is one-dimensional (D = 2).
-// There the integrand has kinks wherever a merged interval's active row changes, and with the
-// tent the error over shifts became a rare large bump on a constant offset: on the d = 2 leaves
-// of the verify study's full tier (4 336 estimates) 52 were more than 12 standard errors off
-// (P(|t₉| > 12) ≈ 8e-7 each) and the 95 % intervals covered 89.7 %; without it, 0 and 91.4 %
-// (t₉: 91.8 %). With merged rows in D − 1 ≥ 2 dimensions the tent keeps the bar honest and
-// converges faster: on 28 random polytopes with d = 3 … 8 and m = d + 1 … 4d, 25 seeds each at
-// 2 000 and 20 000 points, |z| > 4 in 0.29 % / 0.71 % of the estimates (t₉: 0.31 %), none
-// above 6, against 0.43 % / 0.57 % and a largest |z| of 8.6 without it; P6 and P7 reach a
-// given error with 5–10× fewer points. (Antithetic pairs x, 1 − x on top of the tent, as MVKRSV
-// does, were heavier-tailed: |z| > 6 in 0.43 % / 0.14 %.) Without merged rows the integrand is
-// smooth and the tent helps too: the d = 15 equicorrelated orthant (B3) at 20 000 points, 200
-// seeds: mean error 0.024 % instead of 0.082 %, worst 0.09 % instead of 0.29 %.
+// makes the integrand periodic, so that the lattice error can fall faster than 1/n
+// (Plan::tent). Without merged rows the integrand is smooth and the tent helps: the d = 15
+// equicorrelated orthant (B3) at 20 000 points, 200 seeds: mean error 0.024 % instead of
+// 0.082 %, worst 0.09 % instead of 0.29 %. Where a group merges rows the integrand has kinks
+// wherever a merged interval's active row changes, and the tent is used only for D − 1 = 2:
+//  * D − 1 = 1 (d = 2 leaves): with the tent the error over shifts became a rare large bump on
+//    a constant offset; on the verify study's full tier (4 336 estimates) 52 were more than 12
+//    standard errors off (P(|t₉| > 12) ≈ 8e-7 each) and the 95 % intervals covered 89.7 %;
+//    without it, 0 and 91.4 % (t₉: 91.8 %).
+//  * D − 1 = 2: the bar stays honest (measured with the tent on every merged integrand of
+//    D − 1 ≥ 2, on 28 random polytopes with d = 3 … 8, m = d + 1 … 4d, 25 seeds each at 2 000
+//    and 20 000 points: |z| > 4 in 0.29 % / 0.71 % of the estimates, t₉: 0.31 %, none above 6;
+//    without the tent 0.43 % / 0.57 % and a largest |z| of 8.6), and at
+//    d = 3 the error target of scripts/compare_estimators is met with 1–10× fewer points on P6,
+//    P7 and random_d3_m12_s1, with 1–1.4× as many on the other random d = 3 polytopes.
+//  * D − 1 ≥ 3: mixed. P8_d5 and P9_d5 met 1e-5 with 6–17× fewer points, but random d = 5
+//    polytopes (m = 10, 20) needed 1.2–12× more (the mirrored kinks), so the tent stays off.
+// (Antithetic pairs x, 1 − x on top of the tent, as MVKRSV does, were heavier-tailed: |z| > 6
+// in 0.43 % / 0.14 % of the estimates above, and needed no fewer points under that protocol.)
 inline double lattice_to_w(double x) {
   constexpr double kWMin = 0x1.0p-54, kWMax = 1.0 - 0x1.0p-53;
   return std::clamp(x, kWMin, kWMax);
@@ -393,8 +398,8 @@ void shift_statistics(const std::vector<ShiftMean>& shifts, LatticeRun& run) {
 // most 64n. Predicting the size instead of doubling cuts the discarded pilot work (the estimate
 // uses the final rule's shifts alone) from about the final rule's cost to a fraction of it.
 // max_rate is 1 for a non-periodic integrand (no tent: a lattice rule's error falls like 1/n)
-// and 2 with the tent, whose rate exceeds 1 (P6, P7 and random d = 3 polytopes: 1.0–1.6 over
-// 5 000 … 300 000 points); a clamp at 1 there overshot the target by 3–5× in error.
+// and 2 with the tent, whose rate can exceed 1 (P6, P7 and random d = 3 polytopes: 1.0–1.6
+// over 5 000 … 300 000 points).
 std::int64_t next_rule_size(std::int64_t n, double err, double tol, std::int64_t prev_n,
                             double prev_err, double max_rate) {
   double alpha = 1.0;

@@ -15,8 +15,9 @@
 //
 // QMC: a Korobov rank-1 lattice rule in D − 1 dimensions (lattice_rule.hpp; prime sizes from
 // 31 to 4.2 M points, parameters optimised offline by scripts/lattice_table.py), with the
-// baker's (tent) transform except where a group merges rows and D = 2 (genz.cpp, lattice_to_w,
-// says why and what was measured), `randomizations` independent uniform shifts
+// baker's (tent) transform when no group merges rows, and with merged rows only for D = 3
+// (genz.cpp, lattice_to_w, says why and what was measured), `randomizations` independent
+// uniform shifts
 // from the RandomStream, and the
 // smallest tabulated size ≥ samples / randomizations points per shift. (Beyond the table's 32
 // dimensions, Richtmyer's Kronecker sequence {i α}, α_k = frac(√p_k), takes the lattice's
