@@ -42,18 +42,24 @@ double truncated_mean(double a, double b) {
   return std::clamp(ta - tb, a, b);
 }
 
+// Maps [a, b] and the quantile w to the mirror image [−b, −a], 1 − w when a + b > 0, so that the
+// interval's Φ values lie on the side nearer −∞ and carry full relative precision; true when it
+// did (the draw is then mirrored back).
+inline bool to_lower_side(double& a, double& b, double& w) {
+  if (!(a + b > 0.0)) return false;
+  const double t = a;
+  a = -b;
+  b = -t;
+  w = 1.0 - w;
+  return true;
+}
+
 // log(Φ(b) − Φ(a)) for a < b and the inverse-CDF draw y = Φ⁻¹(Φ(a) + w (Φ(b) − Φ(a))).
 // Works on the side of the interval nearer −∞ (flipping when a + b > 0) so that the Φ values
 // used carry full relative precision; plain double while they are representable, log space in
 // the deep tail.
 double interval_and_draw(double a, double b, double w, double& y) {
-  const bool flip = a + b > 0.0;
-  if (flip) {
-    const double t = a;
-    a = -b;
-    b = -t;
-    w = 1.0 - w;
-  }
+  const bool flip = to_lower_side(a, b, w);
   // Now a + b ≤ 0, so a < 0.
   double lp;
   if (b <= 0.0) {
@@ -97,13 +103,7 @@ double interval_and_draw(double a, double b, double w, double& y) {
 // ≤ 2e-15 (normal_test). Both are far below the ≥ 1e-9 relative errors a 3σ lattice bar ever
 // reaches, and the mean stays unbiased up to that rounding.
 inline bool interval_linear(double a, double b, double w, double& p, double* y) {
-  const bool flip = a + b > 0.0;
-  if (flip) {
-    const double t = a;
-    a = -b;
-    b = -t;
-    w = 1.0 - w;
-  }
+  const bool flip = to_lower_side(a, b, w);
   double draw;
   if (b <= 0.0) {
     if (!(b > -36.0)) return false;
