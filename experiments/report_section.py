@@ -216,6 +216,21 @@ def section(report_dir: str) -> str:
     from .analysis import load_shards
     full_root = os.path.join(os.path.dirname(os.path.abspath(report_dir)), "experiments-full", "shards")
     out += [""] + plan_coverage(shards, load_shards(full_root)) + [""]
+    full_path = os.path.join(os.path.dirname(full_root), "experiments.json")
+    if os.path.exists(full_path):
+        fx = json.load(open(full_path))
+        out += ["--full results so far (reports/experiments-full, merged by "
+                f"`{fx.get('command', '')}`; return and episode cost: mean of the last 3 epochs):", "",
+                "| task | variant | seeds | env steps | return | episode cost | cost rate | Safety Gym PPO 10M (ret / cost / rate) | OmniSafe 10M (ret / cost) |",
+                "|---|---|---|---|---|---|---|---|---|"]
+        for r in fx["final_figures"]:
+            sg, om = r.get("safety_gym_ppo_10M"), r.get("omnisafe_10M")
+            out.append(f"| {r['task']} | {r['variant']} | {r['seeds']} | {r['env_steps']} | "
+                       f"{_pm(r['ret'], r.get('ret_sd'))} | {_pm(r['cost'], r.get('cost_sd'), 1)} | "
+                       f"{_pm(r['rate'], r.get('rate_sd'), 4)} | "
+                       f"{'%.2f / %.2f / %.3f' % tuple(sg) if sg else '–'} | "
+                       f"{'%.2f / %.2f' % tuple(om) if om else '–'} |")
+        out.append("")
     out += ["### Table 1: cost-model error rates on data of an unconstrained PPO policy", "",
             "Each epoch's transitions are scored by the models trained online on the epochs before "
             "it (held-out, later data); the figure is the mean over the last half of the epochs, "
