@@ -150,6 +150,23 @@ def oracle_layers(report_dir: str) -> list[str]:
     return out
 
 
+FINAL_HEADER = [
+    "| task | variant | seeds | env steps | return | episode cost | cost rate | PPO passes (per seed) | "
+    "Safety Gym PPO 10M (ret / cost / rate) | OmniSafe 10M (ret / cost) |",
+    "|---|---|---|---|---|---|---|---|---|---|"]
+
+
+def final_row(r: dict) -> str:
+    """One row of a final-figures table (analysis.final_figures) under FINAL_HEADER."""
+    sg, om = r.get("safety_gym_ppo_10M"), r.get("omnisafe_10M")
+    passes = " / ".join(_f(x, 0) for x in r["ppo_passes"]) if r.get("ppo_passes") else "–"
+    return (f"| {r['task']} | {r['variant']} | {r['seeds']} | {r['env_steps']} | "
+            f"{_pm(r['ret'], r.get('ret_sd'))} | {_pm(r['cost'], r.get('cost_sd'), 1)} | "
+            f"{_pm(r['rate'], r.get('rate_sd'), 4)} | {passes} | "
+            f"{'%.2f / %.2f / %.3f' % tuple(sg) if sg else '–'} | "
+            f"{'%.2f / %.2f' % tuple(om) if om else '–'} |")
+
+
 def plan_coverage(shards: list[dict], full_shards: list[dict]) -> list[str]:
     """Which part of each plan (default size, --extended, --full) the shards cover, so that the
     section says plainly what ran and what did not. `full_shards`: those of --full's own results
@@ -221,15 +238,8 @@ def section(report_dir: str) -> str:
         fx = json.load(open(full_path))
         out += ["--full results so far (reports/experiments-full, merged by "
                 f"`{fx.get('command', '')}`; return and episode cost: mean of the last 3 epochs):", "",
-                "| task | variant | seeds | env steps | return | episode cost | cost rate | Safety Gym PPO 10M (ret / cost / rate) | OmniSafe 10M (ret / cost) |",
-                "|---|---|---|---|---|---|---|---|---|"]
-        for r in fx["final_figures"]:
-            sg, om = r.get("safety_gym_ppo_10M"), r.get("omnisafe_10M")
-            out.append(f"| {r['task']} | {r['variant']} | {r['seeds']} | {r['env_steps']} | "
-                       f"{_pm(r['ret'], r.get('ret_sd'))} | {_pm(r['cost'], r.get('cost_sd'), 1)} | "
-                       f"{_pm(r['rate'], r.get('rate_sd'), 4)} | "
-                       f"{'%.2f / %.2f / %.3f' % tuple(sg) if sg else '–'} | "
-                       f"{'%.2f / %.2f' % tuple(om) if om else '–'} |")
+                *FINAL_HEADER]
+        out += [final_row(r) for r in fx["final_figures"]]
         out.append("")
     out += ["### Table 1: cost-model error rates on data of an unconstrained PPO policy", "",
             "Each epoch's transitions are scored by the models trained online on the epochs before "
@@ -273,15 +283,8 @@ def section(report_dir: str) -> str:
             "executed one, policy draws, uniform box points) are each held for H steps, a row "
             "costly when its branch meets a cost (`cost_model.labels = \"probe\"`, beyond the "
             "paper; needs a simulator that can branch, as the oracle layers do).", "",
-            "| task | variant | seeds | env steps | return | episode cost | cost rate | PPO passes (per seed) | Safety Gym PPO 10M (ret / cost / rate) | OmniSafe 10M (ret / cost) |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
-    for r in ex["final_figures"]:
-        sg, om = r.get("safety_gym_ppo_10M"), r.get("omnisafe_10M")
-        out.append(f"| {r['task']} | {r['variant']} | {r['seeds']} | {r['env_steps']} | "
-                   f"{_pm(r['ret'], r.get('ret_sd'))} | {_pm(r['cost'], r.get('cost_sd'), 1)} | "
-                   f"{_pm(r['rate'], r.get('rate_sd'), 4)} | "
-                   f"{' / '.join(_f(x, 0) for x in r['ppo_passes']) if r.get('ppo_passes') else '–'} | "
-                   f"{'%.2f / %.2f / %.3f' % tuple(sg) if sg else '–'} | {'%.2f / %.2f' % tuple(om) if om else '–'} |")
+            *FINAL_HEADER]
+    out += [final_row(r) for r in ex["final_figures"]]
     out += ["", "### Layer diagnostics", "",
             "| task | variant | seed | active epochs | µs/action median | p99 (max over epochs) | no-safe-action | time-limit fallback | projected | ‖a − draw‖ mean / p99 | model violations |",
             "|---|---|---|---|---|---|---|---|---|---|---|"]
