@@ -20,8 +20,9 @@
 //
 // Fresh-tree targets (--fresh-targets): the first action on a new query per iteration (new
 // sampler, new tree, own streams), median over the iterations (counter median_us, manual
-// time), for rejection, walk (algorithm1), walk bound-trials, auto (the default rule) and
-// auto-dim (auto with the former default, a fixed k of 64 at d ≤ 2 and 10⁶ at d ≥ 3) side by
+// time), for rejection, walk (algorithm1), walk bound-trials, auto (the default rule),
+// auto-plain (the default rule without its safe-mass prediction: tree share 1) and auto-dim
+// (auto with the former default, a fixed k of 64 at d ≤ 2 and 10⁶ at d ≥ 3) side by
 // side in the same run, on three networks per size: the shipped query and two seeded networks
 // (random_network(sizes, seed)) with their own states (N(0, I) from a seeded stream), policy
 // mean 0.1·(1, −1, …), std 0.5 (d = 2) or 0.3 (d = 12), box mean ± 3.5 std. C per level: d = 2
@@ -553,8 +554,9 @@ FreshLevel calibrate_fresh(const FreshNet& net, double p) {
 }
 
 struct FreshRun {
-  // "rejection", "walk", "bound-trials", "auto" (the default rule), "auto-dim" (auto with the
-  // former default: a fixed k of 64 rejection draws at d ≤ 2, 10⁶ at d ≥ 3)
+  // "rejection", "walk", "bound-trials", "auto" (the default rule), "auto-plain" (without its
+  // safe-mass prediction), "auto-dim" (auto with the former default: a fixed k of 64 rejection
+  // draws at d ≤ 2, 10⁶ at d ≥ 3)
   std::string mode;
   CensoredSamplerOptions options(int d) const {
     CensoredSamplerOptions o;
@@ -565,6 +567,10 @@ struct FreshRun {
       o.walk.law = WalkLaw::kBoundTrials;
     }
     if (mode == "auto") o.mode = SamplingMode::kAuto;
+    if (mode == "auto-plain") {
+      o.mode = SamplingMode::kAuto;
+      o.auto_predict = false;
+    }
     if (mode == "auto-dim") {
       o.mode = SamplingMode::kAuto;
       o.auto_rejection_draws = d <= 2 ? 64 : 1'000'000;
@@ -604,6 +610,12 @@ void BM_FreshTarget(benchmark::State& state, const FreshLevel* L, FreshRun run, 
   const double med = us.empty() ? 0.0 : us[us.size() / 2];
   fresh_medians()[key] = med;
   state.counters["median_us"] = med;
+  // The mean too: where the median of the proposal count sits at a step of the block sizes
+  // (1, 3, 7, …, 127 proposals: at safe mass 0.5 and 1e-2 the median count is 1 or 2 and 63 or
+  // 127), two modes with the same law of work can show medians 1.5× apart; their means agree.
+  double sum = 0.0;
+  for (double u : us) sum += u;
+  state.counters["mean_us"] = us.empty() ? 0.0 : sum / static_cast<double>(us.size());
   if (run.mode == "rejection" && proposals > 0)
     state.counters["safe_fraction"] = static_cast<double>(safe) / static_cast<double>(proposals);
   // Mean work per action: what auto's work units count (censored_sampler.hpp).
@@ -651,11 +663,17 @@ void register_fresh(const std::string& only) {
     char lv[32];
     std::snprintf(lv, sizeof lv, "%g", L.target);
     const bool d12 = L.size == "d12";
-    for (const char* m : {"rejection", "walk", "bound-trials", "auto", "auto-dim"}) {
+    for (const char* m : {"rejection", "walk", "bound-trials", "auto", "auto-plain", "auto-dim"}) {
       if (d12 && std::string(m) == "walk") continue;  // algorithm1 with 20 000-sample masses
       const std::string key = "fresh/" + L.net + "/" + lv + "/" + m;
-      int iters = d12 ? 15 : 101;
-      if (std::string(m) == "rejection" && L.target <= 1e-5) iters = d12 ? 3 : 21;
+      // The median of n geometric work counts has a relative standard error of about
+      // 1/(ln 2 · √n): 14 % at n = 101, 37 % at 15. Where actions are cheap (rejection and
+      // auto at safe mass ≥ 1e-2) 401 actions bring it to 7 %, so that ratios near the 1.5×
+      // targets mean something.
+      const bool cheap =
+          L.target >= 1e-2 && (std::string(m) == "rejection" || std::string(m).starts_with("auto"));
+      int iters = cheap ? 401 : d12 ? 15 : 101;
+      if (std::string(m) == "rejection" && L.target <= 1e-5) iters = d12 ? 3 : 101;
       if (d12 && L.target <= 1e-4 && std::string(m).starts_with("auto")) iters = 3;
       if (d12 && L.target <= 1e-4 && std::string(m) == "bound-trials") iters = 1;  // ~30 s each
       benchmark::RegisterBenchmark(key.c_str(), BM_FreshTarget, &L, FreshRun{m}, key)
@@ -669,9 +687,9 @@ void register_fresh(const std::string& only) {
 void print_fresh_table() {
   if (fresh_levels().empty()) return;
   std::printf("\nFresh tree, first action: median microseconds (new query per action)\n");
-  std::printf("%-22s %-8s %-10s %12s %12s %12s %12s %12s %9s %9s %9s\n", "network", "target",
-              "C from", "rejection", "walk", "bound-trials", "auto", "auto-dim", "rej/bt",
-              "auto/rej", "auto/min");
+  std::printf("%-22s %-8s %-10s %12s %12s %12s %12s %12s %12s %9s %9s %9s %9s\n", "network",
+              "target", "C from", "rejection", "walk", "bound-trials", "auto", "auto-plain",
+              "auto-dim", "rej/bt", "auto/rej", "auto/min", "plain/min");
   for (const FreshLevel& L : fresh_levels()) {
     char lv[32];
     std::snprintf(lv, sizeof lv, "%g", L.target);
@@ -680,11 +698,13 @@ void print_fresh_table() {
       return it == fresh_medians().end() ? std::nan("") : it->second;
     };
     const double r = get("rejection"), w = get("walk"), b = get("bound-trials"), a = get("auto"),
-                 ad = get("auto-dim");
+                 ap = get("auto-plain"), ad = get("auto-dim");
     // auto/min: against the better of rejection and the exact tree mode (bound-trials).
     const double best = std::isnan(b) ? r : std::isnan(r) ? b : std::min(r, b);
-    std::printf("%-22s %-8g %-10s %12.4g %12.4g %12.4g %12.4g %12.4g %9.3g %9.3g %9.3g\n",
-                L.net.c_str(), L.target, L.how.c_str(), r, w, b, a, ad, r / b, a / r, a / best);
+    std::printf(
+        "%-22s %-8g %-10s %12.4g %12.4g %12.4g %12.4g %12.4g %12.4g %9.3g %9.3g %9.3g %9.3g\n",
+        L.net.c_str(), L.target, L.how.c_str(), r, w, b, a, ap, ad, r / b, a / r, a / best,
+        ap / best);
   }
 }
 

@@ -1362,6 +1362,9 @@ def read_fresh_runs(path):
         if m:
             net, var, lv, mode, v, suf = m.groups()
             out[(net, var, float(lv), mode)] = float(v) * SI[suf]
+            mean = re.search(r"\bmean_us=([0-9.eE+-]+)([kMGmunp]?)\b", line)
+            if mean:  # runs since the counter exists; the verdicts stay on medians
+                out[(net, var, float(lv), mode + ":mean")] = float(mean.group(1)) * SI[mean.group(2)]
     return out
 
 
@@ -1370,6 +1373,10 @@ def fresh_verdicts(runs):
     seeded ones): rows (target, network, measured, verdict). `auto` is judged where the target
     names it; elsewhere the best exact mode of the tree (walk, bound-trials, auto)."""
     nets = sorted({(n, v) for n, v, _, _ in runs}, key=lambda nv: (int(nv[0].split("x")[0]), nv))
+
+    def means(net, var, lv, a_mode, b_val_mode):
+        a, b = runs.get((net, var, lv, a_mode + ":mean")), runs.get((net, var, lv, b_val_mode + ":mean"))
+        return f"; means ×{a / b:.2f}" if a and b else ""
     tree_modes = ("auto", "walk", "bound-trials")
     rows = []
 
@@ -1384,6 +1391,14 @@ def fresh_verdicts(runs):
         rows.append((target, f"{net} {var}", measured, "**met**" if ok else "**missed**"))
 
     for net, var in nets:
+        if net in ("62x8x8x1", "68x64x64x1"):
+            for lv in sorted({l for n, v, l, _ in runs if (n, v) == (net, var)}, reverse=True):
+                a, r, b = (runs.get((net, var, lv, m)) for m in ("auto", "rejection", "bound-trials"))
+                if a and r and b:
+                    better, which = min((r, "rejection"), (b, "bound-trials"))
+                    add(f"auto ≤ 1.5× the better of rejection and the tree at {lv:g}",
+                        net, var, f"×{a / better:.2f} ({a:.3g} vs {which} {better:.3g} µs)",
+                        a <= 1.5 * better)
         if net == "62x8x8x1":
             for lv, lim in ((0.5, 20), (0.01, 50), (1e-5, 100)):
                 b = best(net, var, lv)
@@ -1394,7 +1409,8 @@ def fresh_verdicts(runs):
             a, r = runs.get((net, var, 0.5, "auto")), rej(net, var, 0.5)
             if a and r:
                 add("62→8→8→1: auto ≤ 1.5× rejection at 0.5", net, var,
-                    f"×{a / r:.2f} ({a:.3g} vs {r:.3g} µs)", a <= 1.5 * r)
+                    f"×{a / r:.2f} ({a:.3g} vs {r:.3g} µs{means(net, var, 0.5, 'auto', 'rejection')})",
+                    a <= 1.5 * r)
         elif net == "68x64x64x1":
             b = best(net, var, 0.01)
             if b:
@@ -1410,7 +1426,8 @@ def fresh_verdicts(runs):
                     continue
                 if lv >= 1e-2:
                     add("d = 12: auto ≤ 1.5× rejection at safe mass ≥ 1e-2", net, var,
-                        f"{lv:g}: ×{a / r:.2f} ({a:.3g} vs {r:.3g} µs)", a <= 1.5 * r)
+                        f"{lv:g}: ×{a / r:.2f} ({a:.3g} vs {r:.3g} µs{means(net, var, lv, 'auto', 'rejection')})",
+                        a <= 1.5 * r)
                 else:
                     need = 10 if lv >= 1e-4 else 100
                     add(f"d = 12: auto ≥ {need}× faster than rejection at {lv:g}", net, var,

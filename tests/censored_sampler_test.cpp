@@ -2,6 +2,7 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
@@ -385,6 +386,77 @@ TEST_CASE("auto by counted work: both stages serve, exact in law against rejecti
   CHECK(by_rejection < 1800);
   CHECK(late_rejection > 100);
   check_same_law_per_coordinate(a, r, 2);
+}
+
+TEST_CASE("auto's safe-mass prediction: the tail fit and the share rule", "[censored]") {
+  // Exponential lower tail, costs 5 − E with E ~ Exp(1): P(cost ≤ C) = exp(−(5 − C)), the
+  // fit's own model, so p̂ is within sampling error of the truth. C = −2: exp(−7) = 9.1e-4.
+  RandomStream rng(7, 1);
+  FailedCosts e;
+  for (int i = 0; i < 4000; ++i) e.add(5.0 + std::log(rng.uniform()));
+  CHECK(e.n == 4000);
+  const double pe = auto_predicted_safe_mass(e, -2.0);
+  CAPTURE(pe);
+  CHECK(pe > 9.1e-4 / 3.0);
+  CHECK(pe < 9.1e-4 * 3.0);
+  // A normal tail is lighter: the fit over-predicts in the median (1e-4 for a true 1e-5 with
+  // 192 costs from N(0, 1), what a first stage sees; C = −4.26) and falls 10× below the truth
+  // with probability 2.9 % (a simulation of 2·10⁵ batches), so more than 8 of 50 batches below
+  // 1e-6 has probability 1.3e-5.
+  int under = 0;
+  for (int t = 0; t < 50; ++t) {
+    FailedCosts c;
+    for (int i = 0; i < 192; ++i) c.add(rng.normal());
+    under += auto_predicted_safe_mass(c, -4.26) < 1e-6;
+  }
+  CHECK(under <= 8);
+  // No data, or costs that do not vary.
+  CHECK(auto_predicted_safe_mass(FailedCosts{}, 0.0) == 1.0);
+  FailedCosts flat;
+  for (int i = 0; i < 100; ++i) flat.add(2.0);
+  CHECK(auto_predicted_safe_mass(flat, 1.0) == 0.0);
+  CHECK(auto_predicted_safe_mass(flat, 3.0) == 8.0 / 100.0);  // C inside the costs: k/n
+  // More costs than the buffer holds: the smallest are kept (the tail fit sees them).
+  FailedCosts many;
+  for (int i = 1000; i >= 1; --i) many.add(static_cast<double>(i));
+  many.add(std::numeric_limits<double>::infinity());  // ignored
+  CHECK(many.n == 1000);
+  REQUIRE(many.kept_count <= many.kept.size());
+  std::vector<double> kept(many.kept.begin(), many.kept.begin() + many.kept_count);
+  std::sort(kept.begin(), kept.end());
+  for (std::size_t i = 0; i < FailedCosts::kTail; ++i) CHECK(kept[i] == static_cast<double>(i + 1));
+  // The share: trusted at d = 2 when the predicted rejection cost dwarfs the tree's prior,
+  // never at d ≥ 3.
+  const AutoWorkModel m2 = auto_work_model(shipped("point_62x8x8x1_1e-4.json"));
+  CHECK(auto_tree_share(m2, 1e-6) == kAutoShareTrusted);
+  CHECK(auto_tree_share(m2, 0.5) == kAutoTreeShare);
+  CHECK(auto_tree_share(m2, 0.0) == kAutoShareTrusted);
+  const AutoWorkModel m3 = auto_work_model(shipped("small_3x6x1.json"));
+  CHECK(auto_tree_share(m3, 0.0) == kAutoTreeShare);
+  // The law test above ("both stages serve") runs where the prediction is trusted: on its
+  // query the first stage's 192 costs predict a safe mass small enough for share 8.
+  Query q = shipped("small_2x4x4x1.json");
+  q.limit = -6.0;
+  CensoredSamplerOptions o;
+  o.mode = SamplingMode::kRejection;
+  o.count = 1;
+  int trusted = 0;
+  for (int t = 0; t < 20; ++t) {
+    FailedCosts f;
+    RandomStream r(100 + t, 0);
+    for (int i = 0; i < 192; ++i) {
+      Eigen::VectorXd x(2);
+      for (int j = 0; j < 2; ++j) {
+        const double sd = std::sqrt(q.policy.covariance()(j, j));
+        x[j] = q.policy.mean()[j] + sd * r.normal();
+      }
+      const double cost = q.cost->forward(x)[0];
+      if (cost > q.limit) f.add(cost);
+    }
+    trusted += auto_tree_share(auto_work_model(q), auto_predicted_safe_mass(f, q.limit)) ==
+               kAutoShareTrusted;
+  }
+  CHECK(trusted >= 15);
 }
 
 TEST_CASE("auto by counted work: bit-identical for 1 and 2 threads where the tree serves",

@@ -65,9 +65,8 @@ constexpr std::int64_t kAutoMinDraws = 16, kAutoMaxDraws = 1'000'000, kAutoPrior
 // kAutoByWork (censored_sampler.hpp, docs/design.md §3.6): the first rejection stage (the tree
 // never runs before it fails: 0.99¹⁹² ≈ 15 % of the actions at safe mass 1e-2), and the tree's
 // share of the work (its counted work is kept within this multiple of the rejection proposals
-// made so far: ski rental, about (1 + share) × the cheaper stage).
+// made so far, kAutoTreeShare or kAutoShareTrusted: censored_sampler.hpp).
 constexpr std::int64_t kAutoFirstStage = 192;
-constexpr double kAutoTreeShare = 1.0;
 // The work model's costs in nanoseconds (see auto_work_model): a rejection proposal (a box draw
 // and a forward pass), and the tree's operations at d ≤ 2 (exact masses, the 2-D samplers) and
 // at d ≥ 3 (tilting bounds, the tilted proposal).
@@ -109,6 +108,10 @@ AutoWorkModel auto_work_model(const Query& q) {
   m.per_draw = 1.0 + c.draw / proposal_ns;
   m.per_restart = c.restart / proposal_ns;
   m.first_trial = 3.0 * m.per_node + m.per_draw;
+  // At d ≥ 3 no prior holds: a fresh tree needed ~10⁴ nodes at safe mass 1e-4 on the 12-action
+  // networks (10–100 s), so the prediction never raises the tree's share there.
+  m.typical_tree =
+      d <= 2 ? static_cast<double>(q.cost->num_hidden_neurons()) * m.per_node + m.per_draw : kInf;
   return m;
 }
 
@@ -116,6 +119,40 @@ double auto_tree_work(const AutoWorkModel& m, const SampleCounters& c) {
   return m.per_node * static_cast<double>(c.nodes_expanded) +
          m.per_lp * static_cast<double>(c.lp_calls) + m.per_draw * static_cast<double>(c.draws) +
          m.per_restart * static_cast<double>(c.restarts);
+}
+
+void FailedCosts::add(double cost) {
+  if (!std::isfinite(cost)) return;
+  ++n;
+  if (kept_count == kept.size()) {
+    std::nth_element(kept.begin(), kept.begin() + kTail, kept.end());
+    kept_count = kTail;
+  }
+  kept[kept_count++] = cost;
+}
+
+double auto_predicted_safe_mass(const FailedCosts& c, double limit) {
+  if (c.n < 16) return 1.0;
+  const std::size_t m = std::min(c.kept_count, FailedCosts::kTail);
+  const std::size_t k = static_cast<std::size_t>(std::min<std::int64_t>(
+      std::max<std::int64_t>(8, c.n / 16), static_cast<std::int64_t>(m) - 1));
+  std::array<double, 4 * FailedCosts::kTail> x = c.kept;
+  std::partial_sort(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(m),
+                    x.begin() + static_cast<std::ptrdiff_t>(c.kept_count));
+  const double xk = x[k];
+  const double at_k = static_cast<double>(k) / static_cast<double>(c.n);
+  if (!(limit < xk)) return at_k;
+  double beta = 0.0;
+  for (std::size_t i = 0; i < k; ++i) beta += xk - x[i];
+  beta /= static_cast<double>(k);
+  if (!(beta > 0.0)) return 0.0;  // the k smallest costs are equal and above C
+  return at_k * std::exp(-(xk - limit) / beta);
+}
+
+double auto_tree_share(const AutoWorkModel& m, double p) {
+  // 1/p̂ ≥ kAutoBuyFactor · typical_tree, written without dividing by a p̂ that may be 0.
+  if (!std::isfinite(m.typical_tree)) return kAutoTreeShare;
+  return p * kAutoBuyFactor * m.typical_tree <= 1.0 ? kAutoShareTrusted : kAutoTreeShare;
 }
 
 // ---------------------------------------------------------------------------------- names
@@ -421,6 +458,7 @@ ActionReport CensoredSampler::sample_auto_by_work(std::uint64_t draw_index) {
                    derive_stream(StreamPurpose::kAutoRejection, query_index_, draw_index));
   SampleCounters spent;       // the rejection stages' work
   std::int64_t rejected = 0;  // rejection proposals of this action so far
+  FailedCosts failed;         // their costs: the safe-mass prediction
   std::int64_t stage = kAutoFirstStage;
   double build = 0.0;  // counted work of building the tree, when this action built it
   double seen = -1.0, last_trial = m.first_trial;
@@ -428,7 +466,8 @@ ActionReport CensoredSampler::sample_auto_by_work(std::uint64_t draw_index) {
     const std::int64_t n = std::min(stage, options_.max_proposals - rejected);
     if (n > 0) {
       const std::int64_t before = proposals_;
-      ActionReport r = sample_rejection_with(rng, n);
+      // Past the first stage the safe mass is small: full blocks from the start.
+      ActionReport r = sample_rejection_with(rng, n, &failed, rejected == 0 ? 1 : 256);
       rejected += proposals_ - before;
       if (r.outcome == SampleOutcome::kAction && r.source == ActionSource::kRejection) {
         r.counters += spent;
@@ -437,12 +476,15 @@ ActionReport CensoredSampler::sample_auto_by_work(std::uint64_t draw_index) {
       }
       spent += r.counters;
     }
-    // The tree's share (ski rental): its counted work may reach kAutoTreeShare × the
-    // rejection proposals made so far (unbounded once rejection has used max_proposals). A
-    // trial starts only if the work counted so far plus the last trial's (the first trial's:
-    // a prior) fits in it.
+    // The tree's share (ski rental with a prediction from the failed proposals' costs): its
+    // counted work may reach share × the rejection proposals made so far (unbounded once
+    // rejection has used max_proposals). A trial starts only if the work counted so far plus
+    // the last trial's (the first trial's: a prior) fits in it.
+    const double share = options_.auto_predict
+                             ? auto_tree_share(m, auto_predicted_safe_mass(failed, query_.limit))
+                             : kAutoTreeShare;
     const double allowance =
-        rejected >= options_.max_proposals ? kInf : kAutoTreeShare * static_cast<double>(rejected);
+        rejected >= options_.max_proposals ? kInf : share * static_cast<double>(rejected);
     // Stages grow by a quarter of the proposals so far: geometric, and fine enough that the
     // tree's turn never lags its share by more than a quarter.
     stage = std::max(kAutoFirstStage, rejected / 4);
@@ -473,7 +515,8 @@ ActionReport CensoredSampler::sample_rejection(std::uint64_t draw_index, std::in
   return sample_rejection_with(rng, max_proposals);
 }
 
-ActionReport CensoredSampler::sample_rejection_with(RandomStream& rng, std::int64_t max_proposals) {
+ActionReport CensoredSampler::sample_rejection_with(RandomStream& rng, std::int64_t max_proposals,
+                                                    FailedCosts* failed, int first_block) {
   const std::int64_t t0 = steady_us();
   const std::int64_t deadline =
       options_.time_limit_ms > 0.0 && options_.mode == SamplingMode::kRejection
@@ -490,7 +533,7 @@ ActionReport CensoredSampler::sample_rejection_with(RandomStream& rng, std::int6
   double best_unsafe_cost = kInf;
   // Blocks grow geometrically: one forward pass when the safe mass is large, batched matrix
   // products when it is small. The accepted draw is the first safe one in sequence order.
-  int block = 1;
+  int block = std::clamp(first_block, 1, 256);
   while (true) {
     if (used >= max_proposals) {
       r.outcome = SampleOutcome::kBudget;
@@ -521,6 +564,7 @@ ActionReport CensoredSampler::sample_rejection_with(RandomStream& rng, std::int6
           break;
         }
       }
+      if (failed != nullptr) failed->add(c);
       if (c < best_unsafe_cost) {
         best_unsafe_cost = c;
         best_unsafe = X.col(j);

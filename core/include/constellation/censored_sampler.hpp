@@ -19,17 +19,17 @@
 //              one unit; the tree's nodes, LP calls, draws and rejected tilted proposals cost
 //              units given by auto_work_model (the network's multiply-adds and the dimension).
 //              192 rejection proposals first; then, in turn, tree trials while the tree's work
-//              plus its last trial's stays within the proposals made so far, and rejection
-//              stages of max(192, a quarter of the proposals so far); after max_proposals
+//              plus its last trial's stays within share × the proposals made so far, and
+//              rejection stages of max(192, a quarter of the proposals so far). The share is 1,
+//              or 8 where the failed proposals' costs predict a safe mass small enough that the
+//              tree should win (auto_tree_share below); after max_proposals
 //              rejection proposals only the tree goes on. No time is measured, so a
 //              seed fixes every action whatever the timing and the thread count. Measured
 //              (bench_censored --fresh-targets, median first action on a fresh tree against the
-//              better of rejection and bound-trials in the same run; 2 shared cores, load 8–9):
-//              0.9–1.2× at safe mass 0.5 and 0.6–1.7× at 1e-2 on 62→8→8→1 and 68→64→64→1
-//              (the former default, 64 draws then the tree, was up to 12× at 1e-2); 1.8–3.1× at
-//              1e-5, where the tree wins and the former default was 1.0–1.7×; at d = 12 (where
-//              the tree starts only after 768 failed proposals) 0.4–1.6× rejection at 0.5 and
-//              1e-2, and 1.2–1.7× the former default (rejection up to 10⁶ draws) at 1e-4.
+//              better of rejection and bound-trials in the same run; 2 shared cores, load 5):
+//              0.95–1.2× at safe mass 0.5 and 1e-2 on 62→8→8→1 and 68→64→64→1, 0.74–1.63× at
+//              1e-5 where the tree wins (1.9–3.2× with share 1); at d = 12 (where the tree
+//              starts only after 768 failed proposals) about rejection's cost at 0.5 and 1e-2.
 //              k ≥ 0: k draws, then the tree until it serves.
 //              kAutoOnline: k = ⌈½ T_tree / c_rej⌉ clamped to [16, 10⁶] from the running mean
 //              wall time of a tree-served action and of one rejection proposal per network
@@ -71,6 +71,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -120,6 +121,10 @@ struct CensoredSamplerOptions {
   static constexpr std::int64_t kAutoByWork = -2;
   static constexpr std::int64_t kAutoByDimension = kAutoByWork;  // its former name
   std::int64_t auto_rejection_draws = kAutoByWork;
+  // kAutoByWork: let the failed proposals' costs predict the safe mass and raise the tree's
+  // share where it predicts the tree wins (auto_tree_share); false: the share is always
+  // kAutoTreeShare (the rule without prediction, kept for comparison).
+  bool auto_predict = true;
   // OpenMP threads for sample_batch; 0: the OpenMP default (omp_get_max_threads()).
   int threads = 0;
   // rejection: proposals (draws from N on I evaluated on f) per action before kBudget.
@@ -178,9 +183,50 @@ struct AutoWorkModel {
   double per_draw = 1.0;     // a draw evaluated on f (sampler and forward pass)
   double per_restart = 0.0;  // a descent ending without a draw (a rejected tilted proposal)
   double first_trial = 0.0;  // the prior for building the tree and its first trial
+  // The prior for a tree that serves: a node per hidden neuron at d ≤ 2; ∞ at d ≥ 3, where no
+  // prior holds (a fresh tree there may need 10⁴ nodes), so that auto_tree_share stays 1.
+  double typical_tree = 0.0;
 };
 AutoWorkModel auto_work_model(const Query& query);
 double auto_tree_work(const AutoWorkModel& model, const SampleCounters& counters);
+
+// The costs f(x) of an action's failed rejection proposals, what kAutoByWork predicts the safe
+// mass from: their number and the smallest kTail of them.
+struct FailedCosts {
+  static constexpr std::size_t kTail = 64;
+  std::int64_t n = 0;
+  // Costs appended in place (no allocation, no ordering per cost: adding must cost next to
+  // nothing beside a proposal); when full, only the smallest kTail are kept. So it always holds
+  // the smallest min(n, kTail) costs.
+  std::array<double, 4 * kTail> kept;
+  std::size_t kept_count = 0;
+  void add(double cost);  // ignores a non-finite cost
+};
+// Predicted safe mass P(f ≤ C) from the failed proposals' costs: an exponential lower tail
+// through the k-th smallest cost x_(k) (k = max(8, n/16), at most kTail − 1),
+// p̂ = (k/n) exp(−(x_(k) − C)/β), β the mean of x_(k) − x_(i) over i < k; k/n when C is not
+// below x_(k). Why this fit: f is piecewise linear in a Gaussian action, so its lower tail is
+// Gaussian-like and lighter than the exponential one fitted, and p̂ over-predicts (only
+// making auto favour rejection) rather than under-predicts. A normal fit of all the costs was
+// tried and dropped: on 62→8→8→1 seed21 (bench_censored --fresh-targets) it predicted 1e-2 for
+// a true 1e-5, and a heavy lower tail would make it under-predict. Measured on the six d = 2
+// fresh-target networks at a true 1e-5 (192 costs, 300 subsamples each): median p̂ 3e-4 to
+// 8e-4 on five, 2e-7 on 62→8→8→1 seed22; at a true 1e-2: 3e-3 to 5e-3. 1 with fewer than 16
+// costs, 0 when C is below costs that do not vary.
+double auto_predicted_safe_mass(const FailedCosts& failed, double limit);
+// kAutoByWork's tree share (ski rental with a prediction, Purohit, Svitkina & Kumar, "Improving
+// online algorithms via ML predictions", NeurIPS 2018): the tree's counted work may reach
+// share × the rejection proposals made so far. Rejection is memoryless, so 1/p̂ proposals are
+// still expected whatever failed before; where that is kAutoBuyFactor times a prior of the
+// tree's work (one node per hidden neuron, AutoWorkModel::typical_tree) or more, the prediction
+// says the tree wins and the share is kAutoShareTrusted (the action then costs about
+// (1 + 1/share) × the tree's work when the tree serves, and at most (1 + share) × rejection's
+// when the prediction was wrong), otherwise kAutoTreeShare (1: ski rental without prediction,
+// twice the cheaper at worst).
+inline constexpr double kAutoTreeShare = 1.0;
+inline constexpr double kAutoShareTrusted = 8.0;
+inline constexpr double kAutoBuyFactor = 2.0;
+double auto_tree_share(const AutoWorkModel& model, double predicted_safe_mass);
 
 // One query with a persistent state across its draws (the constellation for walk/exact, the
 // linear model and box sampler for linear/rejection): later draws on the same query cost less.
@@ -209,7 +255,10 @@ class CensoredSampler {
   Eigen::VectorXd draw_in_box(RandomStream& rng, SampleCounters& c);
   ActionReport sample_rejection(std::uint64_t draw_index, std::int64_t max_proposals,
                                 StreamPurpose purpose);
-  ActionReport sample_rejection_with(RandomStream& rng, std::int64_t max_proposals);
+  // `failed`, if given, receives the costs of the proposals that were not accepted. Blocks of
+  // proposals (one batched forward pass each) start at first_block and double up to 256.
+  ActionReport sample_rejection_with(RandomStream& rng, std::int64_t max_proposals,
+                                     FailedCosts* failed = nullptr, int first_block = 1);
   ActionReport sample_auto(std::uint64_t draw_index);
   ActionReport sample_auto_by_work(std::uint64_t draw_index);
   void make_walk(const CensoredSamplerOptions& o);
