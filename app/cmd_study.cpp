@@ -69,6 +69,9 @@ const RegisterCommand kRegister{Command{
                      "walk variants: -1 the walk's default opportunistic draws, k >= 0 k per node")
           ->delimiter(',')
           ->capture_default_str();
+      app.add_option("--law", o->law,
+                     "the walk's law: algorithm1 (the paper's), bound-trials or exact-trials")
+          ->capture_default_str();
       app.add_option("--time-limit-ms", o->time_limit_ms, "per-action time limit of the walk")
           ->capture_default_str();
       app.add_option("--series-stop-ms", o->series_stop_ms,

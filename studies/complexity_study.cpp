@@ -260,6 +260,7 @@ WalkRun draw_walk_actions(const ComplexityStudyOptions& o, const Query& q, int k
   so.walk.tree.bounder = o.bounder;
   so.walk.tree.estimator = o.estimator;
   so.walk.tree.node_budget = o.node_budget;
+  so.walk.law = walk_law_from_string(o.law, "--law");
   if (const std::string why = set_opportunistic_draws(so.walk, k); !why.empty())
     throw InvalidInput(why);
   WalkRun w;
@@ -297,6 +298,7 @@ json walk_record(const Instance& in, int k, const WalkRun& w) {
   json rec = in.base;
   rec["variant"] = variant_name(k);
   rec["opportunistic"] = k;
+  rec["law"] = in.o.law;
   rec["construct_us"] = w.construct_us;
   rec["first"] = {{"outcome", std::string(to_string(first.outcome))},
                   {"source", std::string(to_string(first.source))},
@@ -597,6 +599,11 @@ std::string ComplexityStudyOptions::validate() const {
   if (!(enumerate_time_limit_ms > 0.0)) return "--enumerate-time-limit-ms: must be > 0";
   if (enumerate_samples < 1) return "--enumerate-samples: must be >= 1";
   if (unit_cost_min_reps < 1) return "--unit-cost-reps: must be >= 1";
+  try {
+    (void)walk_law_from_string(law, "--law");
+  } catch (const InvalidInput& e) {
+    return e.what();
+  }
   return {};
 }
 
@@ -608,6 +615,7 @@ json ComplexityStudyOptions::to_json() const {
           {"networks", networks},
           {"actions", actions},
           {"opportunistic", opportunistic},
+          {"law", law},
           {"time_limit_ms", time_limit_ms},
           {"series_stop_ms", series_stop_ms},
           {"quantile_draws", quantile_draws},

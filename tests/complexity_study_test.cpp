@@ -39,6 +39,27 @@ TEST_CASE("complexity study options name the bad option", "[complexity_study]") 
   o = tiny();
   o.split = "nope";
   CHECK_THROWS_AS(run_complexity_study(o), InvalidInput);
+  o = tiny();
+  o.law = "nope";
+  CHECK(o.validate().find("--law") != std::string::npos);
+  CHECK_THROWS_AS(run_complexity_study(o), InvalidInput);
+}
+
+TEST_CASE("the complexity study runs the walk under the law it is given", "[complexity_study]") {
+  // bound-trials (an exact law at every tree state) in d = 3, where its per-node cost is a
+  // saddle point: the records say so and every action is safe.
+  ComplexityStudyOptions o = tiny();
+  o.dims = {3};
+  o.law = "bound-trials";
+  o.run_exact = false;
+  o.run_enumeration = false;
+  const ComplexityStudyResult r = run_complexity_study(o);
+  REQUIRE(r.walk.size() == 1);
+  CHECK(r.walk[0]["law"] == "bound-trials");
+  CHECK(r.walk[0]["first"]["outcome"] == "action");
+  CHECK(r.walk[0]["fallbacks"] == 0);
+  CHECK(o.to_json()["law"] == "bound-trials");
+  CHECK(tiny().to_json()["law"] == "algorithm1");
 }
 
 TEST_CASE("a tiny complexity study: every part's records", "[complexity_study]") {

@@ -40,10 +40,15 @@ struct ComplexityStudyOptions {
   int networks = 1;  // independent networks per (d, L, n)
   int actions = 8;   // actions per tree: the first on a fresh tree, then K − 1 amortised
   std::vector<int> opportunistic = {-1, 0};  // −1: the walk's defaults; 0: none
-  double time_limit_ms = 500.0;              // per action (the paper's Monte Carlo variant)
-  double series_stop_ms = 2000.0;            // a first action slower than this ends the series
-  std::int64_t quantile_draws = 100000;      // Monte Carlo draws for the limit C
-  std::int64_t node_budget = 2'000'000;      // walk trees
+  // The walk's law (walk_sampler.hpp, WalkLaw): "algorithm1" (the seed paper's, weights from
+  // the tree's mass estimates) or an exact law at every tree state ("bound-trials",
+  // "exact-trials"); bound-trials needs a saddle point per node instead of a 20 000-sample
+  // tilting mass, which is what auto's tree runs.
+  std::string law = "algorithm1";
+  double time_limit_ms = 500.0;          // per action (the paper's Monte Carlo variant)
+  double series_stop_ms = 2000.0;        // a first action slower than this ends the series
+  std::int64_t quantile_draws = 100000;  // Monte Carlo draws for the limit C
+  std::int64_t node_budget = 2'000'000;  // walk trees
   bool run_walk = true;
   // exact (resolve)
   bool run_exact = true;
