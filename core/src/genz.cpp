@@ -196,38 +196,87 @@ double log_integrand(const Plan& p, const double* w, double* y) {
 // has full precision for the effective point count (no underflow before 1e-308).
 constexpr double kLinearMin = 1e-140;
 
-// The integrand at w: true with its value f in plain double when every factor is in double
-// range and f ≥ kLinearMin (the common case: no log or exp per point), else false with its log
-// in `v` from log_integrand (far tails, masses below the smallest double). y holds D + rows
-// doubles: the draws, then every row's partial sum Σ_{k<j} c_rk y_k, updated column by column
-// after each draw (contiguous over the later groups' rows) instead of one dot product per row.
-inline bool integrand(const Plan& p, const double* w, double* y, double& f, double& v) {
+// Points evaluated in lockstep by integrand_batch. One point's integrand is a serial chain
+// (erfc → Φ⁻¹ → the next group's bounds → erfc …) whose latency the CPU cannot hide; the chains
+// of independent points overlap when their steps are interleaved. CPU time at 10^6 points on
+// P7, P8_d5 and random polytopes with d = 3 … 8 (scripts/compare_estimators' cases), relative
+// to one point at a time: 0.51–0.67 with 4 points, 0.48–0.64 with 8, 0.47–0.67 with 16.
+constexpr int kBatch = 8;
+
+// Per-batch buffers: w is coordinate-major (w[k · kBatch + i] is coordinate k of point i), sum
+// holds every row's partial sum Σ_{k<j} c_rk y_k per point (sum[r · kBatch + i]), updated
+// column by column after each draw instead of one dot product per row.
+struct BatchBuffers {
+  std::vector<double> w, sum, point, y;
+  explicit BatchBuffers(const Plan& p)
+      : w(static_cast<std::size_t>(std::max(p.D - 1, 1) * kBatch)),
+        sum(static_cast<std::size_t>(p.rows * kBatch)),
+        point(static_cast<std::size_t>(std::max(p.D - 1, 1))),
+        y(static_cast<std::size_t>(p.D)) {}
+};
+
+// The integrand at the first `count` points of the batch: f[i] its value in plain double when
+// every factor is in double range and f ≥ kLinearMin (the common case: no log or exp per
+// point), else to_log[i] (the caller takes log_integrand: far tails, masses below the smallest
+// double). The same operations in the same order as one point at a time, so the values are
+// bit-identical; a point that has left (outside, or bound for the log path) continues with a
+// harmless interval and contributes nothing.
+inline void integrand_batch(const Plan& p, int count, BatchBuffers& buf, double* f, bool* to_log) {
   const int m = p.rows;
-  double* sum = y + p.D;
-  std::fill(sum, sum + m, 0.0);
-  f = 1.0;
+  double* sum = buf.sum.data();
+  const double* w = buf.w.data();
+  std::fill(sum, sum + static_cast<std::ptrdiff_t>(m) * kBatch, 0.0);
+  bool live[kBatch];
+  for (int i = 0; i < kBatch; ++i) {
+    f[i] = 1.0;
+    to_log[i] = false;
+    live[i] = i < count;
+  }
   for (int j = 0; j < p.D; ++j) {
-    double a = -kInf, b = kInf;
-    for (int r = p.begin[j]; r < p.begin[j + 1]; ++r) {
-      a = std::max(a, p.lo[r] - sum[r]);
-      b = std::min(b, p.hi[r] - sum[r]);
+    double a[kBatch], b[kBatch], y[kBatch];
+    for (int i = 0; i < kBatch; ++i) {
+      a[i] = -kInf;
+      b[i] = kInf;
     }
-    if (!(a < b)) {
-      f = 0.0;
-      return true;
+    for (int r = p.begin[j]; r < p.begin[j + 1]; ++r) {
+      const double lo = p.lo[r], hi = p.hi[r];
+      const double* sr = sum + static_cast<std::ptrdiff_t>(r) * kBatch;
+      for (int i = 0; i < kBatch; ++i) {
+        a[i] = std::max(a[i], lo - sr[i]);
+        b[i] = std::min(b[i], hi - sr[i]);
+      }
     }
     const bool last = j == p.D - 1;
-    double pj;
-    if (!interval_linear(a, b, w[j], pj, last ? nullptr : &y[j])) break;
-    f *= pj;
-    if (!(f >= kLinearMin)) break;
-    if (last) return true;
+    for (int i = 0; i < kBatch; ++i) {
+      y[i] = 0.0;
+      if (!live[i]) continue;
+      if (!(a[i] < b[i])) {
+        f[i] = 0.0;
+        live[i] = false;
+        continue;
+      }
+      double pj;
+      if (!interval_linear(a[i], b[i], w[j * kBatch + i], pj, last ? nullptr : &y[i])) {
+        to_log[i] = true;
+        live[i] = false;
+        y[i] = 0.0;
+        continue;
+      }
+      f[i] *= pj;
+      if (!(f[i] >= kLinearMin)) {
+        to_log[i] = true;
+        live[i] = false;
+        y[i] = 0.0;
+      }
+    }
+    if (last) break;
     const double* c = &p.coef_col[static_cast<std::size_t>(j * m)];
-    const double yj = y[j];
-    for (int r = p.begin[j + 1]; r < m; ++r) sum[r] += c[r] * yj;
+    for (int r = p.begin[j + 1]; r < m; ++r) {
+      const double cr = c[r];
+      double* sr = sum + static_cast<std::ptrdiff_t>(r) * kBatch;
+      for (int i = 0; i < kBatch; ++i) sr[i] += cr * y[i];
+    }
   }
-  v = log_integrand(p, w, y);
-  return false;
 }
 
 // First 100 primes: Richtmyer's generator α_k = frac(√p_k) (Genz & Bretz 2009, §4.2.2).
@@ -304,24 +353,36 @@ struct ShiftSums {
   }
 };
 
-// The mean of the integrand over n points x from next_point(), in log space.
+// The mean of the integrand over n points x from next_point(), in log space, kBatch points at
+// a time (integrand_batch); the sums take the points in their order.
 template <class NextPoint>
 ShiftMean log_mean_over_points(const Plan& p, std::int64_t n, NextPoint&& next_point,
-                               std::vector<double>& w, std::vector<double>& y) {
+                               BatchBuffers& buf) {
   const int s = p.D - 1;
   ShiftSums sums;
-  for (std::int64_t i = 0; i < n; ++i) {
-    const std::vector<double>& x = next_point();
-    for (int k = 0; k < s; ++k)
-      w[static_cast<std::size_t>(k)] =
-          lattice_to_w(p.tent ? 1.0 - std::abs(2.0 * x[static_cast<std::size_t>(k)] - 1.0)
-                              : x[static_cast<std::size_t>(k)]);
-    double f, v;
-    if (integrand(p, w.data(), y.data(), f, v)) {
-      sums.S += f;
-      sums.S2 += f * f;
-    } else {
-      sums.add_log(v);
+  double f[kBatch];
+  bool to_log[kBatch];
+  for (std::int64_t i0 = 0; i0 < n; i0 += kBatch) {
+    const int count = static_cast<int>(std::min<std::int64_t>(kBatch, n - i0));
+    for (int i = 0; i < count; ++i) {
+      const std::vector<double>& x = next_point();
+      for (int k = 0; k < s; ++k)
+        buf.w[static_cast<std::size_t>(k * kBatch + i)] =
+            lattice_to_w(p.tent ? 1.0 - std::abs(2.0 * x[static_cast<std::size_t>(k)] - 1.0)
+                                : x[static_cast<std::size_t>(k)]);
+    }
+    for (int i = count; i < kBatch; ++i)
+      for (int k = 0; k < s; ++k) buf.w[static_cast<std::size_t>(k * kBatch + i)] = 0.5;
+    integrand_batch(p, count, buf, f, to_log);
+    for (int i = 0; i < count; ++i) {
+      if (!to_log[i]) {
+        sums.S += f[i];
+        sums.S2 += f[i] * f[i];
+        continue;
+      }
+      for (int k = 0; k < s; ++k)
+        buf.point[static_cast<std::size_t>(k)] = buf.w[static_cast<std::size_t>(k * kBatch + i)];
+      sums.add_log(log_integrand(p, buf.point.data(), buf.y.data()));
     }
   }
   return sums.mean(n);
@@ -331,15 +392,14 @@ ShiftMean log_mean_over_points(const Plan& p, std::int64_t n, NextPoint&& next_p
 // (rule->points == n), else the Kronecker sequence {i α + Δ} with Richtmyer's α (beyond the
 // table's dimensions).
 ShiftMean shifted_log_mean(const Plan& p, std::int64_t n, const LatticeRule* rule,
-                           RandomStream& rng, std::vector<double>& w, std::vector<double>& y,
-                           const std::vector<double>& alpha) {
+                           RandomStream& rng, BatchBuffers& buf, const std::vector<double>& alpha) {
   const int s = p.D - 1;
   std::vector<double> shift(static_cast<std::size_t>(s));
   for (int k = 0; k < s; ++k) shift[static_cast<std::size_t>(k)] = rng.uniform();
   if (rule != nullptr) {
     LatticePoints points(*rule, std::move(shift));
     return log_mean_over_points(
-        p, n, [&]() -> const std::vector<double>& { return points.next(); }, w, y);
+        p, n, [&]() -> const std::vector<double>& { return points.next(); }, buf);
   }
   std::vector<double> x = shift;
   bool first = true;
@@ -355,7 +415,7 @@ ShiftMean shifted_log_mean(const Plan& p, std::int64_t n, const LatticeRule* rul
         first = false;
         return x;
       },
-      w, y);
+      buf);
 }
 
 // The shifts of the final rule: their mean and the variance of that mean on the common scale
@@ -415,8 +475,8 @@ LatticeRun integrate_by_lattice(const Plan& plan, const EstimatorOptions& opt, R
   const int R = opt.randomizations;
   const int s = plan.D - 1;
   const bool lattice = s <= lattice_rule_max_dims();
-  std::vector<double> alpha(static_cast<std::size_t>(s)), w(static_cast<std::size_t>(s));
-  std::vector<double> y(static_cast<std::size_t>(plan.D + plan.rows), 0.0);  // see integrand
+  std::vector<double> alpha(static_cast<std::size_t>(s));
+  BatchBuffers buf(plan);
   for (int k = 0; k < s; ++k) alpha[static_cast<std::size_t>(k)] = richtmyer(k);
   std::int64_t target = std::max<std::int64_t>(1, opt.samples / R);
   // Shift estimates of the current rule only: when the rule grows, the earlier (pilot) shifts
@@ -437,7 +497,7 @@ LatticeRun integrate_by_lattice(const Plan& plan, const EstimatorOptions& opt, R
     if (n_level != n) shifts.clear();  // at the largest rule, shifts accumulate instead
     n = n_level;
     for (int r = 0; r < R; ++r)
-      shifts.push_back(shifted_log_mean(plan, n, lattice ? &rule : nullptr, rng, w, y, alpha));
+      shifts.push_back(shifted_log_mean(plan, n, lattice ? &rule : nullptr, rng, buf, alpha));
     run.samples += n * R;
     ++run.levels;
     shift_statistics(shifts, run);
