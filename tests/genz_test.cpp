@@ -338,6 +338,37 @@ TEST_CASE("genz: reproducible per stream, one dimension is exact", "[genz]") {
   CHECK_THAT(e.probability, WithinRel(normal_cdf(0.75) - normal_cdf(-1.0), 1e-14));
 }
 
+TEST_CASE("genz: the first variable's mass, computed once per rule, on every side", "[genz]") {
+  // The pivot is the interval of smallest mass; its Φ values do not depend on the draws and are
+  // computed once (Plan::first): an interval on the upper side (mirrored), one straddling 0
+  // narrowly (the erf branch), and one beyond double range (every point on the log path).
+  const Gaussian id(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity());
+  const auto mass = [](double l, double u) { return std::exp(log_normal_interval(l, u)); };
+  for (const auto& [l0, u0] :
+       {std::pair{1.5, 2.5}, std::pair{-0.01, 0.02}, std::pair{40.0, 41.0}}) {
+    CAPTURE(l0, u0);
+    const Eigen::Vector3d lo(l0, -1.0, -kInf), hi(u0, 2.0, 0.3);
+    // Σ = I: a product, the integrand is constant and the estimate exact up to rounding.
+    const MassEstimate e = genz(id, LinearConstraints::from_box(lo, hi), 3000, 5);
+    CHECK_THAT(e.log_probability,
+               WithinRel(log_normal_interval(l0, u0) + log_normal_interval(-1.0, 2.0) +
+                             log_normal_cdf(0.3),
+                         1e-12));
+    if (u0 < 30.0)
+      CHECK_THAT(e.probability, WithinRel(mass(l0, u0) * mass(-1.0, 2.0) * normal_cdf(0.3), 1e-12));
+    // Correlated: the box and its mirror image have the same mass; the first interval is drawn
+    // from on the mirrored side in one of them.
+    const Gaussian g(Eigen::Vector3d::Zero(), equicorrelation(3, 0.5));
+    const MassEstimate a = genz(g, LinearConstraints::from_box(lo, hi), 20000, 6);
+    const MassEstimate b = genz(g, LinearConstraints::from_box(-hi, -lo), 20000, 7);
+    CAPTURE(a.log_probability, b.log_probability, a.relative_error, b.relative_error);
+    REQUIRE(a.status == MassStatus::kOk);
+    REQUIRE(b.status == MassStatus::kOk);
+    CHECK(std::abs(a.log_probability - b.log_probability) <=
+          5.0 / 3.0 * std::hypot(a.relative_error, b.relative_error) + 1e-12);
+  }
+}
+
 namespace {
 
 // A thin d = 2 leaf of the verify study (full tier, case f024, pattern 1001011001011111), in

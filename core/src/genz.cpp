@@ -102,33 +102,69 @@ double interval_and_draw(double a, double b, double w, double& y) {
 // ≤ 1.6e-13 relative at the −36 cut-off, as in interval_and_draw); the draw's relative error is
 // ≤ 2e-15 (normal_test). Both are far below the ≥ 1e-9 relative errors a 3σ lattice bar ever
 // reaches, and the mean stays unbiased up to that rounding.
-inline bool interval_linear(double a, double b, double w, double& p, double* y) {
-  const bool flip = to_lower_side(a, b, w);
-  double draw;
-  if (b <= 0.0) {
+// interval_linear in two halves: the mass (its Φ values on the side nearer −∞) and the draw,
+// so that a mass that is the same at every point (the first variable's) is computed once.
+struct LinearMass {
+  double a = 0.0, b = 0.0;    // the interval after the flip
+  double pa = 0.0, qb = 0.0;  // Φ(a) and, when a < 0 < b, Φ(−b)
+  double p = 0.0;             // Φ(b) − Φ(a)
+  bool flip = false, straddle = false;
+};
+
+// False where the interval lies beyond double range (Φ(b) < 1e-284 after the flip).
+inline bool linear_mass(double a, double b, LinearMass& m) {
+  m.flip = a + b > 0.0;  // to_lower_side
+  if (m.flip) {
+    const double t = a;
+    a = -b;
+    b = -t;
+  }
+  m.a = a;
+  m.b = b;
+  m.straddle = !(b <= 0.0);
+  if (!m.straddle) {
     if (!(b > -36.0)) return false;
-    const double pa = a == -kInf ? 0.0 : 0.5 * std::erfc(-a * kInvSqrt2);  // one-sided rows
+    m.pa = a == -kInf ? 0.0 : 0.5 * std::erfc(-a * kInvSqrt2);  // one-sided rows
     const double pb = 0.5 * std::erfc(-b * kInvSqrt2);
-    p = pb - pa;
-    if (y == nullptr) return true;
-    draw = normal_quantile_fast(pa + w * p);
+    m.p = pb - m.pa;
+    return true;
+  }
+  // a < 0 < b with |a| ≥ b. 1 − Φ(a) − Φ(−b) is exact to ~1e-16 absolutely; below ¼ (a
+  // narrow interval about 0) the sum of two erf keeps the relative precision.
+  m.pa = a == -kInf ? 0.0 : 0.5 * std::erfc(-a * kInvSqrt2);  // Φ(a)
+  m.qb = 0.5 * std::erfc(b * kInvSqrt2);                      // Φ(−b)
+  m.p = 1.0 - m.pa - m.qb;
+  if (m.p < 0.25) m.p = 0.5 * (std::erf(b * kInvSqrt2) + std::erf(-a * kInvSqrt2));
+  return true;
+}
+
+// The inverse-CDF draw at quantile w of the interval of `m`.
+inline double linear_draw(const LinearMass& m, double w) {
+  if (m.flip) w = 1.0 - w;
+  double draw;
+  if (!m.straddle) {
+    draw = normal_quantile_fast(m.pa + w * m.p);
   } else {
-    // a < 0 < b with |a| ≥ b. 1 − Φ(a) − Φ(−b) is exact to ~1e-16 absolutely; below ¼ (a
-    // narrow interval about 0) the sum of two erf keeps the relative precision.
-    const double pa = a == -kInf ? 0.0 : 0.5 * std::erfc(-a * kInvSqrt2);  // Φ(a)
-    const double qb = 0.5 * std::erfc(b * kInvSqrt2);                      // Φ(−b)
-    p = 1.0 - pa - qb;
-    if (p < 0.25) p = 0.5 * (std::erf(b * kInvSqrt2) + std::erf(-a * kInvSqrt2));
-    if (y == nullptr) return true;
-    const double lower_mass = pa + w * p;          // Φ(y)
-    const double upper_mass = qb + (1.0 - w) * p;  // Φ(−y)
+    const double lower_mass = m.pa + w * m.p;          // Φ(y)
+    const double upper_mass = m.qb + (1.0 - w) * m.p;  // Φ(−y)
     draw = lower_mass <= upper_mass ? normal_quantile_fast(lower_mass)
                                     : -normal_quantile_fast(upper_mass);
   }
-  draw = std::clamp(draw, a, b);
-  *y = flip ? -draw : draw;
+  draw = std::clamp(draw, m.a, m.b);
+  return m.flip ? -draw : draw;
+}
+
+inline bool interval_linear(double a, double b, double w, double& p, double* y) {
+  LinearMass m;
+  if (!linear_mass(a, b, m)) return false;
+  p = m.p;
+  if (y != nullptr) *y = linear_draw(m, w);
   return true;
 }
+
+// Below this the integrand's value goes to the log-space pool (ShiftSums): its square still
+// has full precision for the effective point count (no underflow before 1e-308).
+constexpr double kLinearMin = 1e-140;
 
 // The reduction in flat arrays for the integrand.
 struct Plan {
@@ -140,6 +176,10 @@ struct Plan {
   // The lattice points are tent-transformed (see lattice_to_w) when no group merges rows, and
   // with merged rows only in two dimensions (D = 3).
   bool tent = false;
+  // The first group's interval does not depend on the draws: its mass is computed once
+  // (first_linear: in double range and non-empty, else every point takes the general path).
+  LinearMass first;
+  bool first_linear = false;
 };
 
 Plan make_plan(const GenzReduction& red) {
@@ -163,6 +203,14 @@ Plan make_plan(const GenzReduction& red) {
   for (std::size_t j = 0; j + 1 < p.begin.size(); ++j)
     merged = merged || p.begin[j + 1] - p.begin[j] > 1;
   p.tent = !merged || p.D - 1 == 2;
+  if (p.D >= 2) {
+    double a = -kInf, b = kInf;  // as integrand_batch computes it, with every sum 0
+    for (int r = p.begin[0]; r < p.begin[1]; ++r) {
+      a = std::max(a, p.lo[static_cast<std::size_t>(r)] - 0.0);
+      b = std::min(b, p.hi[static_cast<std::size_t>(r)] - 0.0);
+    }
+    p.first_linear = a < b && linear_mass(a, b, p.first) && p.first.p >= kLinearMin;
+  }
   return p;
 }
 
@@ -191,10 +239,6 @@ double log_integrand(const Plan& p, const double* w, double* y) {
   }
   return lw;
 }
-
-// Below this the integrand's value goes to the log-space pool (ShiftSums): its square still
-// has full precision for the effective point count (no underflow before 1e-308).
-constexpr double kLinearMin = 1e-140;
 
 // Points evaluated in lockstep by integrand_batch. One point's integrand is a serial chain
 // (erfc → Φ⁻¹ → the next group's bounds → erfc …) whose latency the CPU cannot hide; the chains
@@ -232,7 +276,22 @@ inline void integrand_batch(const Plan& p, int count, BatchBuffers& buf, double*
     to_log[i] = false;
     live[i] = i < count;
   }
-  for (int j = 0; j < p.D; ++j) {
+  int j0 = 0;
+  if (p.first_linear) {  // the first group's mass is the same at every point
+    double y[kBatch];
+    for (int i = 0; i < kBatch; ++i) {
+      f[i] = p.first.p;
+      y[i] = linear_draw(p.first, w[i]);
+    }
+    const double* c = p.coef_col.data();
+    for (int r = p.begin[1]; r < m; ++r) {
+      const double cr = c[r];
+      double* sr = sum + static_cast<std::ptrdiff_t>(r) * kBatch;
+      for (int i = 0; i < kBatch; ++i) sr[i] += cr * y[i];
+    }
+    j0 = 1;
+  }
+  for (int j = j0; j < p.D; ++j) {
     double a[kBatch], b[kBatch], y[kBatch];
     for (int i = 0; i < kBatch; ++i) {
       a[i] = -kInf;
