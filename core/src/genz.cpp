@@ -513,19 +513,30 @@ void shift_statistics(const std::vector<ShiftMean>& shifts, LatticeRun& run) {
 
 // The next rule's size when the error `err` of a rule of n points misses the target `tol`:
 // n (err / tol)^(1/α) with the rate α measured on the last two rules (clamped to [½, max_rate];
-// 1 before there are two), times 1.2 for the noise of a 10-shift error, and at least 2n, at
-// most 64n. Predicting the size instead of doubling cuts the discarded pilot work (the estimate
-// uses the final rule's shifts alone) from about the final rule's cost to a fraction of it.
-// max_rate is 1 for a non-periodic integrand (no tent: a lattice rule's error falls like 1/n)
-// and 2 with the tent, whose rate can exceed 1 (P6, P7 and random d = 3 polytopes: 1.0–1.6
-// over 5 000 … 300 000 points).
+// 1 before there are two), times a margin for the noise of a 10-shift error, and at least 2n.
+// Predicting the size instead of doubling cuts the discarded pilot work (the estimate uses the
+// final rule's shifts alone) from about the final rule's cost to a fraction of it.
+//  * No tent (max_rate 1: a lattice rule's error on a non-periodic integrand falls like 1/n):
+//    margin 1.2, at most 64n.
+//  * With the tent (max_rate 2): the rate can exceed 1 and varies along the sizes (P6, P7 and
+//    random d = 3 polytopes: 0.7–1.9 between successive rules), so a jump predicted with α = 1
+//    from 127 points overshot 2–4× (P6, P7 at 1e-5). At most 8n per step keeps the measured
+//    rate local, and margin 1.0 (a miss costs one step of ≤ 8×): on 12 random d = 3 polytopes
+//    and P6, P7 (scripts/compare_estimators' generator, seeds other than its own), at its two
+//    error targets and 4 seeds, the geometric mean of the points used fell from 127 500 to
+//    107 600 and their CPU time by 31 % (margin 1.2 and at most 8n: 113 500; margin 0.8: 103 100;
+//    at most 4n: worse). Without the tent, margin 0.8 and at most 8n cost 1.4× the CPU time on
+//    random d = 5, m = 10 polytopes.
 std::int64_t next_rule_size(std::int64_t n, double err, double tol, std::int64_t prev_n,
-                            double prev_err, double max_rate) {
+                            double prev_err, bool tent) {
+  const double max_rate = tent ? 2.0 : 1.0;
   double alpha = 1.0;
   if (prev_n > 0 && prev_err > 0.0 && err > 0.0 && n > prev_n)
     alpha = std::clamp(std::log(prev_err / err) / std::log(static_cast<double>(n) / prev_n), 0.5,
                        max_rate);
-  const double growth = std::clamp(1.2 * std::pow(err / tol, 1.0 / alpha), 2.0, 64.0);
+  const double margin = tent ? 1.0 : 1.2;
+  const double growth =
+      std::clamp(margin * std::pow(err / tol, 1.0 / alpha), 2.0, tent ? 8.0 : 64.0);
   return static_cast<std::int64_t>(std::ceil(growth * static_cast<double>(n)));
 }
 
@@ -567,7 +578,7 @@ LatticeRun integrate_by_lattice(const Plan& plan, const EstimatorOptions& opt, R
     const bool met = err_rel * p <= opt.abs_error || err_rel <= opt.rel_error;
     if (!opt.has_error_target() || met || run.samples + 2 * n * R > opt.max_samples) break;
     const double err = err_rel * p;
-    const std::int64_t next = next_rule_size(n, err, tol, prev_n, prev_err, plan.tent ? 2.0 : 1.0);
+    const std::int64_t next = next_rule_size(n, err, tol, prev_n, prev_err, plan.tent);
     prev_n = n;
     prev_err = err;
     // Within max_samples: the largest size that fits (at least 2n, checked above).
