@@ -25,10 +25,13 @@
 // normal_quantile_fast) while its value stays above 1e-140; a point beyond that goes through a
 // log-space path (log Φ differences, Boost's inverse), and each shift's mean joins both parts
 // by log-sum-exp, so masses far below the smallest double stay finite in log_probability.
+// Points are evaluated 8 at a time in lockstep, so that their serial erfc → Φ⁻¹ → bounds chains
+// overlap, and the first variable's interval mass (the same at every point) once per rule.
 // error = 3 × the standard error over shifts (ErrorKind::kThreeSigma), at least 1e-12 relative
 // (the integrand's rounding: an integrand constant over the points has no spread).
 // With an error target, the rule grows until the target or max_samples is reached, each next
-// size predicted from the error's measured rate in n (×2 … ×64, genz.cpp next_rule_size); the
+// size predicted from the error's measured rate in n (×2 … ×64; ×2 … ×8 with the tent, whose
+// rate varies along the sizes: genz.cpp next_rule_size); the
 // estimate and its error come from the shifts of the final rule alone (at the largest tabulated
 // rule, further shifts are pooled). MVTDST instead combines levels by their estimated inverse
 // variances, which on skewed integrands picks the level whose variance came out small by chance:
