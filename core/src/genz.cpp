@@ -315,7 +315,9 @@ inline void integrand_batch(const Plan& p, int count, BatchBuffers& buf, double*
         continue;
       }
       double pj;
-      if (!interval_linear(a[i], b[i], w[j * kBatch + i], pj, last ? nullptr : &y[i])) {
+      // The last variable has no coordinate (w holds D − 1) and no draw.
+      const double wj = last ? 0.5 : w[j * kBatch + i];
+      if (!interval_linear(a[i], b[i], wj, pj, last ? nullptr : &y[i])) {
         to_log[i] = true;
         live[i] = false;
         y[i] = 0.0;
