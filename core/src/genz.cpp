@@ -102,33 +102,69 @@ double interval_and_draw(double a, double b, double w, double& y) {
 // ≤ 1.6e-13 relative at the −36 cut-off, as in interval_and_draw); the draw's relative error is
 // ≤ 2e-15 (normal_test). Both are far below the ≥ 1e-9 relative errors a 3σ lattice bar ever
 // reaches, and the mean stays unbiased up to that rounding.
-inline bool interval_linear(double a, double b, double w, double& p, double* y) {
-  const bool flip = to_lower_side(a, b, w);
-  double draw;
-  if (b <= 0.0) {
+// interval_linear in two halves: the mass (its Φ values on the side nearer −∞) and the draw,
+// so that a mass that is the same at every point (the first variable's) is computed once.
+struct LinearMass {
+  double a = 0.0, b = 0.0;    // the interval after the flip
+  double pa = 0.0, qb = 0.0;  // Φ(a) and, when a < 0 < b, Φ(−b)
+  double p = 0.0;             // Φ(b) − Φ(a)
+  bool flip = false, straddle = false;
+};
+
+// False where the interval lies beyond double range (Φ(b) < 1e-284 after the flip).
+inline bool linear_mass(double a, double b, LinearMass& m) {
+  m.flip = a + b > 0.0;  // to_lower_side
+  if (m.flip) {
+    const double t = a;
+    a = -b;
+    b = -t;
+  }
+  m.a = a;
+  m.b = b;
+  m.straddle = !(b <= 0.0);
+  if (!m.straddle) {
     if (!(b > -36.0)) return false;
-    const double pa = a == -kInf ? 0.0 : 0.5 * std::erfc(-a * kInvSqrt2);  // one-sided rows
+    m.pa = a == -kInf ? 0.0 : 0.5 * std::erfc(-a * kInvSqrt2);  // one-sided rows
     const double pb = 0.5 * std::erfc(-b * kInvSqrt2);
-    p = pb - pa;
-    if (y == nullptr) return true;
-    draw = normal_quantile_fast(pa + w * p);
+    m.p = pb - m.pa;
+    return true;
+  }
+  // a < 0 < b with |a| ≥ b. 1 − Φ(a) − Φ(−b) is exact to ~1e-16 absolutely; below ¼ (a
+  // narrow interval about 0) the sum of two erf keeps the relative precision.
+  m.pa = a == -kInf ? 0.0 : 0.5 * std::erfc(-a * kInvSqrt2);  // Φ(a)
+  m.qb = 0.5 * std::erfc(b * kInvSqrt2);                      // Φ(−b)
+  m.p = 1.0 - m.pa - m.qb;
+  if (m.p < 0.25) m.p = 0.5 * (std::erf(b * kInvSqrt2) + std::erf(-a * kInvSqrt2));
+  return true;
+}
+
+// The inverse-CDF draw at quantile w of the interval of `m`.
+inline double linear_draw(const LinearMass& m, double w) {
+  if (m.flip) w = 1.0 - w;
+  double draw;
+  if (!m.straddle) {
+    draw = normal_quantile_fast(m.pa + w * m.p);
   } else {
-    // a < 0 < b with |a| ≥ b. 1 − Φ(a) − Φ(−b) is exact to ~1e-16 absolutely; below ¼ (a
-    // narrow interval about 0) the sum of two erf keeps the relative precision.
-    const double pa = a == -kInf ? 0.0 : 0.5 * std::erfc(-a * kInvSqrt2);  // Φ(a)
-    const double qb = 0.5 * std::erfc(b * kInvSqrt2);                      // Φ(−b)
-    p = 1.0 - pa - qb;
-    if (p < 0.25) p = 0.5 * (std::erf(b * kInvSqrt2) + std::erf(-a * kInvSqrt2));
-    if (y == nullptr) return true;
-    const double lower_mass = pa + w * p;          // Φ(y)
-    const double upper_mass = qb + (1.0 - w) * p;  // Φ(−y)
+    const double lower_mass = m.pa + w * m.p;          // Φ(y)
+    const double upper_mass = m.qb + (1.0 - w) * m.p;  // Φ(−y)
     draw = lower_mass <= upper_mass ? normal_quantile_fast(lower_mass)
                                     : -normal_quantile_fast(upper_mass);
   }
-  draw = std::clamp(draw, a, b);
-  *y = flip ? -draw : draw;
+  draw = std::clamp(draw, m.a, m.b);
+  return m.flip ? -draw : draw;
+}
+
+inline bool interval_linear(double a, double b, double w, double& p, double* y) {
+  LinearMass m;
+  if (!linear_mass(a, b, m)) return false;
+  p = m.p;
+  if (y != nullptr) *y = linear_draw(m, w);
   return true;
 }
+
+// Below this the integrand's value goes to the log-space pool (ShiftSums): its square still
+// has full precision for the effective point count (no underflow before 1e-308).
+constexpr double kLinearMin = 1e-140;
 
 // The reduction in flat arrays for the integrand.
 struct Plan {
@@ -140,6 +176,10 @@ struct Plan {
   // The lattice points are tent-transformed (see lattice_to_w) when no group merges rows, and
   // with merged rows only in two dimensions (D = 3).
   bool tent = false;
+  // The first group's interval does not depend on the draws: its mass is computed once
+  // (first_linear: in double range and non-empty, else every point takes the general path).
+  LinearMass first;
+  bool first_linear = false;
 };
 
 Plan make_plan(const GenzReduction& red) {
@@ -163,6 +203,14 @@ Plan make_plan(const GenzReduction& red) {
   for (std::size_t j = 0; j + 1 < p.begin.size(); ++j)
     merged = merged || p.begin[j + 1] - p.begin[j] > 1;
   p.tent = !merged || p.D - 1 == 2;
+  if (p.D >= 2) {
+    double a = -kInf, b = kInf;  // as integrand_batch computes it, with every sum 0
+    for (int r = p.begin[0]; r < p.begin[1]; ++r) {
+      a = std::max(a, p.lo[static_cast<std::size_t>(r)] - 0.0);
+      b = std::min(b, p.hi[static_cast<std::size_t>(r)] - 0.0);
+    }
+    p.first_linear = a < b && linear_mass(a, b, p.first) && p.first.p >= kLinearMin;
+  }
   return p;
 }
 
@@ -192,42 +240,104 @@ double log_integrand(const Plan& p, const double* w, double* y) {
   return lw;
 }
 
-// Below this the integrand's value goes to the log-space pool (ShiftSums): its square still
-// has full precision for the effective point count (no underflow before 1e-308).
-constexpr double kLinearMin = 1e-140;
+// Points evaluated in lockstep by integrand_batch. One point's integrand is a serial chain
+// (erfc → Φ⁻¹ → the next group's bounds → erfc …) whose latency the CPU cannot hide; the chains
+// of independent points overlap when their steps are interleaved. CPU time at 10^6 points on
+// P7, P8_d5 and random polytopes with d = 3 … 8 (scripts/compare_estimators' cases), relative
+// to one point at a time: 0.51–0.67 with 4 points, 0.48–0.64 with 8, 0.47–0.67 with 16.
+constexpr int kBatch = 8;
 
-// The integrand at w: true with its value f in plain double when every factor is in double
-// range and f ≥ kLinearMin (the common case: no log or exp per point), else false with its log
-// in `v` from log_integrand (far tails, masses below the smallest double). y holds D + rows
-// doubles: the draws, then every row's partial sum Σ_{k<j} c_rk y_k, updated column by column
-// after each draw (contiguous over the later groups' rows) instead of one dot product per row.
-inline bool integrand(const Plan& p, const double* w, double* y, double& f, double& v) {
+// Per-batch buffers: w is coordinate-major (w[k · kBatch + i] is coordinate k of point i), sum
+// holds every row's partial sum Σ_{k<j} c_rk y_k per point (sum[r · kBatch + i]), updated
+// column by column after each draw instead of one dot product per row.
+struct BatchBuffers {
+  std::vector<double> w, sum, point, y;
+  explicit BatchBuffers(const Plan& p)
+      : w(static_cast<std::size_t>(std::max(p.D - 1, 1) * kBatch)),
+        sum(static_cast<std::size_t>(p.rows * kBatch)),
+        point(static_cast<std::size_t>(std::max(p.D - 1, 1))),
+        y(static_cast<std::size_t>(p.D)) {}
+};
+
+// The integrand at the first `count` points of the batch: f[i] its value in plain double when
+// every factor is in double range and f ≥ kLinearMin (the common case: no log or exp per
+// point), else to_log[i] (the caller takes log_integrand: far tails, masses below the smallest
+// double). The same operations in the same order as one point at a time, so the values are
+// bit-identical; a point that has left (outside, or bound for the log path) continues with a
+// harmless interval and contributes nothing.
+inline void integrand_batch(const Plan& p, int count, BatchBuffers& buf, double* f, bool* to_log) {
   const int m = p.rows;
-  double* sum = y + p.D;
-  std::fill(sum, sum + m, 0.0);
-  f = 1.0;
-  for (int j = 0; j < p.D; ++j) {
-    double a = -kInf, b = kInf;
-    for (int r = p.begin[j]; r < p.begin[j + 1]; ++r) {
-      a = std::max(a, p.lo[r] - sum[r]);
-      b = std::min(b, p.hi[r] - sum[r]);
+  double* sum = buf.sum.data();
+  const double* w = buf.w.data();
+  std::fill(sum, sum + static_cast<std::ptrdiff_t>(m) * kBatch, 0.0);
+  bool live[kBatch];
+  for (int i = 0; i < kBatch; ++i) {
+    f[i] = 1.0;
+    to_log[i] = false;
+    live[i] = i < count;
+  }
+  int j0 = 0;
+  if (p.first_linear) {  // the first group's mass is the same at every point
+    double y[kBatch];
+    for (int i = 0; i < kBatch; ++i) {
+      f[i] = p.first.p;
+      y[i] = linear_draw(p.first, w[i]);
     }
-    if (!(a < b)) {
-      f = 0.0;
-      return true;
+    const double* c = p.coef_col.data();
+    for (int r = p.begin[1]; r < m; ++r) {
+      const double cr = c[r];
+      double* sr = sum + static_cast<std::ptrdiff_t>(r) * kBatch;
+      for (int i = 0; i < kBatch; ++i) sr[i] += cr * y[i];
+    }
+    j0 = 1;
+  }
+  for (int j = j0; j < p.D; ++j) {
+    double a[kBatch], b[kBatch], y[kBatch];
+    for (int i = 0; i < kBatch; ++i) {
+      a[i] = -kInf;
+      b[i] = kInf;
+    }
+    for (int r = p.begin[j]; r < p.begin[j + 1]; ++r) {
+      const double lo = p.lo[r], hi = p.hi[r];
+      const double* sr = sum + static_cast<std::ptrdiff_t>(r) * kBatch;
+      for (int i = 0; i < kBatch; ++i) {
+        a[i] = std::max(a[i], lo - sr[i]);
+        b[i] = std::min(b[i], hi - sr[i]);
+      }
     }
     const bool last = j == p.D - 1;
-    double pj;
-    if (!interval_linear(a, b, w[j], pj, last ? nullptr : &y[j])) break;
-    f *= pj;
-    if (!(f >= kLinearMin)) break;
-    if (last) return true;
+    for (int i = 0; i < kBatch; ++i) {
+      y[i] = 0.0;
+      if (!live[i]) continue;
+      if (!(a[i] < b[i])) {
+        f[i] = 0.0;
+        live[i] = false;
+        continue;
+      }
+      double pj;
+      // The last variable has no coordinate (w holds D − 1) and no draw.
+      const double wj = last ? 0.5 : w[j * kBatch + i];
+      if (!interval_linear(a[i], b[i], wj, pj, last ? nullptr : &y[i])) {
+        to_log[i] = true;
+        live[i] = false;
+        y[i] = 0.0;
+        continue;
+      }
+      f[i] *= pj;
+      if (!(f[i] >= kLinearMin)) {
+        to_log[i] = true;
+        live[i] = false;
+        y[i] = 0.0;
+      }
+    }
+    if (last) break;
     const double* c = &p.coef_col[static_cast<std::size_t>(j * m)];
-    const double yj = y[j];
-    for (int r = p.begin[j + 1]; r < m; ++r) sum[r] += c[r] * yj;
+    for (int r = p.begin[j + 1]; r < m; ++r) {
+      const double cr = c[r];
+      double* sr = sum + static_cast<std::ptrdiff_t>(r) * kBatch;
+      for (int i = 0; i < kBatch; ++i) sr[i] += cr * y[i];
+    }
   }
-  v = log_integrand(p, w, y);
-  return false;
 }
 
 // First 100 primes: Richtmyer's generator α_k = frac(√p_k) (Genz & Bretz 2009, §4.2.2).
@@ -304,24 +414,36 @@ struct ShiftSums {
   }
 };
 
-// The mean of the integrand over n points x from next_point(), in log space.
+// The mean of the integrand over n points x from next_point(), in log space, kBatch points at
+// a time (integrand_batch); the sums take the points in their order.
 template <class NextPoint>
 ShiftMean log_mean_over_points(const Plan& p, std::int64_t n, NextPoint&& next_point,
-                               std::vector<double>& w, std::vector<double>& y) {
+                               BatchBuffers& buf) {
   const int s = p.D - 1;
   ShiftSums sums;
-  for (std::int64_t i = 0; i < n; ++i) {
-    const std::vector<double>& x = next_point();
-    for (int k = 0; k < s; ++k)
-      w[static_cast<std::size_t>(k)] =
-          lattice_to_w(p.tent ? 1.0 - std::abs(2.0 * x[static_cast<std::size_t>(k)] - 1.0)
-                              : x[static_cast<std::size_t>(k)]);
-    double f, v;
-    if (integrand(p, w.data(), y.data(), f, v)) {
-      sums.S += f;
-      sums.S2 += f * f;
-    } else {
-      sums.add_log(v);
+  double f[kBatch];
+  bool to_log[kBatch];
+  for (std::int64_t i0 = 0; i0 < n; i0 += kBatch) {
+    const int count = static_cast<int>(std::min<std::int64_t>(kBatch, n - i0));
+    for (int i = 0; i < count; ++i) {
+      const std::vector<double>& x = next_point();
+      for (int k = 0; k < s; ++k)
+        buf.w[static_cast<std::size_t>(k * kBatch + i)] =
+            lattice_to_w(p.tent ? 1.0 - std::abs(2.0 * x[static_cast<std::size_t>(k)] - 1.0)
+                                : x[static_cast<std::size_t>(k)]);
+    }
+    for (int i = count; i < kBatch; ++i)
+      for (int k = 0; k < s; ++k) buf.w[static_cast<std::size_t>(k * kBatch + i)] = 0.5;
+    integrand_batch(p, count, buf, f, to_log);
+    for (int i = 0; i < count; ++i) {
+      if (!to_log[i]) {
+        sums.S += f[i];
+        sums.S2 += f[i] * f[i];
+        continue;
+      }
+      for (int k = 0; k < s; ++k)
+        buf.point[static_cast<std::size_t>(k)] = buf.w[static_cast<std::size_t>(k * kBatch + i)];
+      sums.add_log(log_integrand(p, buf.point.data(), buf.y.data()));
     }
   }
   return sums.mean(n);
@@ -331,15 +453,14 @@ ShiftMean log_mean_over_points(const Plan& p, std::int64_t n, NextPoint&& next_p
 // (rule->points == n), else the Kronecker sequence {i α + Δ} with Richtmyer's α (beyond the
 // table's dimensions).
 ShiftMean shifted_log_mean(const Plan& p, std::int64_t n, const LatticeRule* rule,
-                           RandomStream& rng, std::vector<double>& w, std::vector<double>& y,
-                           const std::vector<double>& alpha) {
+                           RandomStream& rng, BatchBuffers& buf, const std::vector<double>& alpha) {
   const int s = p.D - 1;
   std::vector<double> shift(static_cast<std::size_t>(s));
   for (int k = 0; k < s; ++k) shift[static_cast<std::size_t>(k)] = rng.uniform();
   if (rule != nullptr) {
     LatticePoints points(*rule, std::move(shift));
     return log_mean_over_points(
-        p, n, [&]() -> const std::vector<double>& { return points.next(); }, w, y);
+        p, n, [&]() -> const std::vector<double>& { return points.next(); }, buf);
   }
   std::vector<double> x = shift;
   bool first = true;
@@ -355,7 +476,7 @@ ShiftMean shifted_log_mean(const Plan& p, std::int64_t n, const LatticeRule* rul
         first = false;
         return x;
       },
-      w, y);
+      buf);
 }
 
 // The shifts of the final rule: their mean and the variance of that mean on the common scale
@@ -394,19 +515,30 @@ void shift_statistics(const std::vector<ShiftMean>& shifts, LatticeRun& run) {
 
 // The next rule's size when the error `err` of a rule of n points misses the target `tol`:
 // n (err / tol)^(1/α) with the rate α measured on the last two rules (clamped to [½, max_rate];
-// 1 before there are two), times 1.2 for the noise of a 10-shift error, and at least 2n, at
-// most 64n. Predicting the size instead of doubling cuts the discarded pilot work (the estimate
-// uses the final rule's shifts alone) from about the final rule's cost to a fraction of it.
-// max_rate is 1 for a non-periodic integrand (no tent: a lattice rule's error falls like 1/n)
-// and 2 with the tent, whose rate can exceed 1 (P6, P7 and random d = 3 polytopes: 1.0–1.6
-// over 5 000 … 300 000 points).
+// 1 before there are two), times a margin for the noise of a 10-shift error, and at least 2n.
+// Predicting the size instead of doubling cuts the discarded pilot work (the estimate uses the
+// final rule's shifts alone) from about the final rule's cost to a fraction of it.
+//  * No tent (max_rate 1: a lattice rule's error on a non-periodic integrand falls like 1/n):
+//    margin 1.2, at most 64n.
+//  * With the tent (max_rate 2): the rate can exceed 1 and varies along the sizes (P6, P7 and
+//    random d = 3 polytopes: 0.7–1.9 between successive rules), so a jump predicted with α = 1
+//    from 127 points overshot 2–4× (P6, P7 at 1e-5). At most 8n per step keeps the measured
+//    rate local, and margin 1.0 (a miss costs one step of ≤ 8×): on 12 random d = 3 polytopes
+//    and P6, P7 (scripts/compare_estimators' generator, seeds other than its own), at its two
+//    error targets and 4 seeds, the geometric mean of the points used fell from 127 500 to
+//    107 600 and their CPU time by 31 % (margin 1.2 and at most 8n: 113 500; margin 0.8: 103 100;
+//    at most 4n: worse). Without the tent, margin 0.8 and at most 8n cost 1.4× the CPU time on
+//    random d = 5, m = 10 polytopes.
 std::int64_t next_rule_size(std::int64_t n, double err, double tol, std::int64_t prev_n,
-                            double prev_err, double max_rate) {
+                            double prev_err, bool tent) {
+  const double max_rate = tent ? 2.0 : 1.0;
   double alpha = 1.0;
   if (prev_n > 0 && prev_err > 0.0 && err > 0.0 && n > prev_n)
     alpha = std::clamp(std::log(prev_err / err) / std::log(static_cast<double>(n) / prev_n), 0.5,
                        max_rate);
-  const double growth = std::clamp(1.2 * std::pow(err / tol, 1.0 / alpha), 2.0, 64.0);
+  const double margin = tent ? 1.0 : 1.2;
+  const double growth =
+      std::clamp(margin * std::pow(err / tol, 1.0 / alpha), 2.0, tent ? 8.0 : 64.0);
   return static_cast<std::int64_t>(std::ceil(growth * static_cast<double>(n)));
 }
 
@@ -415,8 +547,8 @@ LatticeRun integrate_by_lattice(const Plan& plan, const EstimatorOptions& opt, R
   const int R = opt.randomizations;
   const int s = plan.D - 1;
   const bool lattice = s <= lattice_rule_max_dims();
-  std::vector<double> alpha(static_cast<std::size_t>(s)), w(static_cast<std::size_t>(s));
-  std::vector<double> y(static_cast<std::size_t>(plan.D + plan.rows), 0.0);  // see integrand
+  std::vector<double> alpha(static_cast<std::size_t>(s));
+  BatchBuffers buf(plan);
   for (int k = 0; k < s; ++k) alpha[static_cast<std::size_t>(k)] = richtmyer(k);
   std::int64_t target = std::max<std::int64_t>(1, opt.samples / R);
   // Shift estimates of the current rule only: when the rule grows, the earlier (pilot) shifts
@@ -437,7 +569,7 @@ LatticeRun integrate_by_lattice(const Plan& plan, const EstimatorOptions& opt, R
     if (n_level != n) shifts.clear();  // at the largest rule, shifts accumulate instead
     n = n_level;
     for (int r = 0; r < R; ++r)
-      shifts.push_back(shifted_log_mean(plan, n, lattice ? &rule : nullptr, rng, w, y, alpha));
+      shifts.push_back(shifted_log_mean(plan, n, lattice ? &rule : nullptr, rng, buf, alpha));
     run.samples += n * R;
     ++run.levels;
     shift_statistics(shifts, run);
@@ -448,7 +580,7 @@ LatticeRun integrate_by_lattice(const Plan& plan, const EstimatorOptions& opt, R
     const bool met = err_rel * p <= opt.abs_error || err_rel <= opt.rel_error;
     if (!opt.has_error_target() || met || run.samples + 2 * n * R > opt.max_samples) break;
     const double err = err_rel * p;
-    const std::int64_t next = next_rule_size(n, err, tol, prev_n, prev_err, plan.tent ? 2.0 : 1.0);
+    const std::int64_t next = next_rule_size(n, err, tol, prev_n, prev_err, plan.tent);
     prev_n = n;
     prev_err = err;
     // Within max_samples: the largest size that fits (at least 2n, checked above).
