@@ -552,6 +552,8 @@ bool strictly_inside(const TiltingSetup& s, const Eigen::VectorXd& y) {
 }
 
 // Newton on ∇ψ_τ = 0 with backtracking on ‖∇ψ_τ‖². Converged means ‖∇ψ_τ‖_∞ ≤ tol.
+constexpr int kLineSearchHalvings = 31;  // t = 1, 1/2, …, 2⁻³⁰
+
 bool newton_saddle(const TiltingSetup& s, int max_iterations, double tol, double tau,
                    Eigen::VectorXd* y, Eigen::VectorXd* mu, int* iterations) {
   const int p = s.pivots - 1;
@@ -566,7 +568,12 @@ bool newton_saddle(const TiltingSetup& s, int max_iterations, double tol, double
     ++*iterations;
     bool accepted = false;
     double t = 1.0;
-    for (int ls = 0; ls < 50 && !accepted; ++ls, t *= 0.5) {
+    // Steps below 2⁻³⁰ are not tried: where Newton's direction is no descent direction of ‖F‖²
+    // (a kink of the merged limits, an unconverged homotopy stage) the search used to halve to
+    // ~2⁻⁴¹ and "accept" a step whose decrease was rounding, up to max_iterations times: 71 %
+    // of all ψ-system evaluations of a fresh bound-trials tree on a d = 4, 32×32 network, for
+    // the same unconverged result.
+    for (int ls = 0; ls < kLineSearchHalvings && !accepted; ++ls, t *= 0.5) {
       const Eigen::VectorXd y2 = *y + t * step.head(p);
       const Eigen::VectorXd mu2 = *mu + t * step.tail(p);
       if (tilting_psi_system(s, y2, mu2, &psi, &F2, &J2, tau) &&
