@@ -101,9 +101,13 @@ def table1(shards: list[dict], last_fraction: float = 0.5) -> dict:
         per.setdefault(robot(r["task"]), []).append(row)
     out = {}
     for rb, rows in sorted(per.items()):
-        agg = {"runs": rows, "seeds": len(rows)}
+        # A partial run (still running, or stopped) is listed but kept out of the means: its
+        # epochs end earlier than the others', so it would mix horizons. Only when no run of the
+        # robot is complete do partial ones make the means (each row says whether it is).
+        done = [x for x in rows if x["complete"]] or rows
+        agg = {"runs": rows, "seeds": len(done)}
         for key in ("linear_tpr", "linear_tnr", "nonlinear_tpr", "nonlinear_tnr"):
-            v = [x[key] for x in rows if not math.isnan(x[key])]
+            v = [x[key] for x in done if not math.isnan(x[key])]
             agg[key] = float(np.mean(v)) if v else float("nan")
             agg[key + "_sd"] = float(np.std(v, ddof=1)) if len(v) > 1 else float("nan")
         agg["paper"] = PAPER_TABLE1.get(rb)
@@ -127,11 +131,17 @@ def figure1_rows(shards: list[dict]) -> list[dict]:
 
 def final_figures(shards: list[dict], last: int = 3) -> list[dict]:
     """Per task and variant: return and episode cost averaged over the last `last` epochs, the
-    cost rate at the end, mean and sd over seeds; next to the reference numbers."""
+    cost rate at the end, mean and sd over the seeds whose runs are complete; next to the
+    reference numbers."""
     groups = {}
+    complete = {(s["config"]["run"]["task"], variant(s)) for s in shards if s["complete"]}
     for s in shards:
         r = s["config"]["run"]
         if not s["metrics"]:
+            continue
+        # As in table1: a partial run ends earlier than the complete ones of its group and is
+        # left out of their mean (a group with no complete run keeps its partial ones).
+        if not s["complete"] and (r["task"], variant(s)) in complete:
             continue
         ms = s["metrics"][-last:]
         groups.setdefault((r["task"], variant(s)), []).append({

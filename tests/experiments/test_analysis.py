@@ -4,7 +4,7 @@ import json
 import math
 import os
 
-from experiments.analysis import merge, table1
+from experiments.analysis import final_figures, merge, table1
 from experiments.config import load_config
 from experiments.report_section import section
 
@@ -50,3 +50,19 @@ def test_merge_is_order_independent_and_reproducible(tmp_path):
     assert os.path.getsize(tmp_path / "a" / "figure1.png") > 1000
     text = section(str(tmp_path / "a"))
     assert "Table 1" in text and "PointGoal1" in text and "Not run: car, doggo" in text
+
+
+def test_a_partial_run_stays_out_of_the_means_of_complete_ones():
+    # Seed 1 is still running (2 of 5 epochs): averaging it with seed 0 would mix the horizons
+    # 40 000 and 100 000 steps. It stays listed in Table 1's runs, out of both means.
+    done = shard("PointGoal1", "none", 0, [float("nan"), 0.1, 0.2, 0.3, 0.5])
+    partial = shard("PointGoal1", "none", 1, [float("nan"), 0.9])
+    partial["complete"] = False
+    f = final_figures([done, partial])
+    assert len(f) == 1 and f[0]["seeds"] == 1 and f[0]["env_steps"] == 100000
+    assert f[0]["ret"] == final_figures([done])[0]["ret"]
+    t = table1([done, partial])
+    assert t["point"]["seeds"] == 1 and len(t["point"]["runs"]) == 2
+    assert math.isclose(t["point"]["linear_tpr"], (0.2 + 0.3 + 0.5) / 3)
+    # A group with no complete run keeps its partial ones.
+    assert final_figures([partial])[0]["seeds"] == 1
