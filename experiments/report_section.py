@@ -199,38 +199,31 @@ def plan_coverage(shards: list[dict], full_shards: list[dict]) -> list[str]:
     return lines
 
 
-def section(report_dir: str) -> str:
-    out = ["## The paper's experiments (Table 1, Figure 1)", ""]
-    exp_path = os.path.join(report_dir, "experiments.json")
-    smoke_path = os.path.join(report_dir, "smoke.json")
-    if not os.path.exists(exp_path) and not os.path.exists(smoke_path):
-        out.append("Not run: reports/experiments/ holds no results (run `scripts/experiments`).")
-        return "\n".join(out) + "\n"
-    if os.path.exists(smoke_path):
-        sm = json.load(open(smoke_path))
-        out += ["### Smoke runs and throughput", "",
-                f"`{sm.get('command', '')}` at {sm.get('git_revision', '?')} (torch 1 thread, env 1 thread).", "",
-                "| layer | envs | collection steps/s | PPO update (s) | cost models (s) | censor µs median / p99 | violations | no-safe | fallback |",
-                "|---|---|---|---|---|---|---|---|---|"]
-        for r in sm["results"]:
-            out.append(f"| {r['layer']} | {r['num_envs']} | {_f(r['collect_steps_per_s_epoch1'], 0)} | "
-                       f"{_f(r['ppo_update_s_epoch1'], 1)} | {_f(r['cost_model_s_epoch1'], 1)} | "
-                       f"{_f(r.get('us_median'), 0)} / {_f(r.get('us_p99'), 0)} | {r['violations']} | "
-                       f"{_f(r.get('frac_no_safe'), 2, True)} | {_f(r.get('frac_fallback'), 2, True)} |")
-        out.append("")
-    if not os.path.exists(exp_path):
-        out.append("No training shards merged yet.")
-        return "\n".join(out) + "\n"
-    ex = json.load(open(exp_path))
+def smoke_lines(sm: dict) -> list[str]:
+    """The smoke runs' throughput table (smoke.json)."""
+    out = ["### Smoke runs and throughput", "",
+           f"`{sm.get('command', '')}` at {sm.get('git_revision', '?')} (torch 1 thread, env 1 thread).", "",
+           "| layer | envs | collection steps/s | PPO update (s) | cost models (s) | censor µs median / p99 | violations | no-safe | fallback |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for r in sm["results"]:
+        out.append(f"| {r['layer']} | {r['num_envs']} | {_f(r['collect_steps_per_s_epoch1'], 0)} | "
+                   f"{_f(r['ppo_update_s_epoch1'], 1)} | {_f(r['cost_model_s_epoch1'], 1)} | "
+                   f"{_f(r.get('us_median'), 0)} / {_f(r.get('us_p99'), 0)} | {r['violations']} | "
+                   f"{_f(r.get('frac_no_safe'), 2, True)} | {_f(r.get('frac_fallback'), 2, True)} |")
+    return out + [""]
+
+
+def what_ran(ex: dict, report_dir: str) -> list[str]:
+    """The merged shards, the plans' coverage and the --full results so far."""
+    from .analysis import load_shards
     shards = ex["shards"]
-    out += ["### What ran", "",
-            f"Merged by `{ex.get('command', '')}` at {ex.get('git_revision', '?')}; "
-            f"plan: {_plan_label(ex)}. Shards:", "",
-            "| run | complete | epochs | env steps | revision |", "|---|---|---|---|---|"]
+    out = ["### What ran", "",
+           f"Merged by `{ex.get('command', '')}` at {ex.get('git_revision', '?')}; "
+           f"plan: {_plan_label(ex)}. Shards:", "",
+           "| run | complete | epochs | env steps | revision |", "|---|---|---|---|---|"]
     for s in shards:
         out.append(f"| {s['run_id']} | {'yes' if s['complete'] else 'no (partial)'} | {s['epochs_done']} | "
                    f"{s['env_steps']} | {s['git_revision']} |")
-    from .analysis import load_shards
     full_root = os.path.join(os.path.dirname(os.path.abspath(report_dir)), "experiments-full", "shards")
     out += [""] + plan_coverage(shards, load_shards(full_root)) + [""]
     full_path = os.path.join(os.path.dirname(full_root), "experiments.json")
@@ -241,13 +234,18 @@ def section(report_dir: str) -> str:
                 *FINAL_HEADER]
         out += [final_row(r) for r in fx["final_figures"]]
         out.append("")
-    out += ["### Table 1: cost-model error rates on data of an unconstrained PPO policy", "",
-            "Each epoch's transitions are scored by the models trained online on the epochs before "
-            "it (held-out, later data); the figure is the mean over the last half of the epochs, "
-            "then mean ± sd over seeds. Both models: hidden layers 8-8 ReLU, class-balanced MSE, "
-            "the same minibatches and steps, threshold C = 0.5.", "",
-            "| robot | seeds | linear TPR | linear TNR | nonlinear TPR | nonlinear TNR | paper linear TPR/TNR | paper nonlinear TPR/TNR |",
-            "|---|---|---|---|---|---|---|---|"]
+    return out
+
+
+def table1_lines(ex: dict, report_dir: str) -> list[str]:
+    """Table 1 next to the paper's numbers, and the cost-model diagnoses."""
+    out = ["### Table 1: cost-model error rates on data of an unconstrained PPO policy", "",
+           "Each epoch's transitions are scored by the models trained online on the epochs before "
+           "it (held-out, later data); the figure is the mean over the last half of the epochs, "
+           "then mean ± sd over seeds. Both models: hidden layers 8-8 ReLU, class-balanced MSE, "
+           "the same minibatches and steps, threshold C = 0.5.", "",
+           "| robot | seeds | linear TPR | linear TNR | nonlinear TPR | nonlinear TNR | paper linear TPR/TNR | paper nonlinear TPR/TNR |",
+           "|---|---|---|---|---|---|---|---|"]
     for rb, a in sorted(ex["table1"].items()):
         p = a.get("paper") or {}
         pl = p.get("linear")
@@ -261,33 +259,41 @@ def section(report_dir: str) -> str:
     if missing:
         out.append("")
         out.append(f"Not run: {', '.join(sorted(missing))} (needs `scripts/experiments --extended` or `--full`).")
-    out += cost_diagnosis(os.path.join(report_dir, "cost_diagnosis.json"))
-    out += cost_diagnosis(os.path.join(report_dir, "cost_diagnosis_car.json"))
-    out += cost_diagnosis(os.path.join(report_dir, "cost_diagnosis_probe.json"))
-    out += ["", "### The paper's Figure 1: final figures", "",
-            "![The paper's Figure 1: episodic return, episodic cost and cost rate against "
-            "environment steps](experiments/figure1.png)", "",
-            "*The paper's Figure 1, reproduced (not one of this report's numbered figures): per "
-            "task (row) the episodic return, episodic cost and cost rate against environment "
-            "steps, one colour per variant, seeds as bands (min to max).*", "",
-            "Return and episode cost: mean of the last 3 epochs' episodes; cost rate: cumulative "
-            "training cost / steps; PPO passes: passes over the batch before the KL early stop "
-            "(40 at most), median over the second half of each seed's epochs — where a layer makes "
-            "the stop fire after a few passes, the policy learns slowly. References are 10M-step figures; compare only at equal steps. "
-            "Variants: `nonlinear-gaussian` / `-censored` = the log-probability PPO uses (docs/design.md §8); "
-            "`-leastcost` = the least-cost candidate instead of the policy's draw when no action is "
-            "safe; `-hH` = the cost model trained on the label \"a cost within H steps\" "
-            "(`cost_model.label_horizon`, beyond the paper; the oracle layers below say why); "
-            "`-probe-hH` = the cost model trained on counterfactual rows instead of the agent's "
-            "transitions: at every second step each environment is branched and 4 actions (the "
-            "executed one, policy draws, uniform box points) are each held for H steps, a row "
-            "costly when its branch meets a cost (`cost_model.labels = \"probe\"`, beyond the "
-            "paper; needs a simulator that can branch, as the oracle layers do).", "",
-            *FINAL_HEADER]
-    out += [final_row(r) for r in ex["final_figures"]]
-    out += ["", "### Layer diagnostics", "",
-            "| task | variant | seed | active epochs | µs/action median | p99 (max over epochs) | no-safe-action | time-limit fallback | projected | ‖a − draw‖ mean / p99 | model violations |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name in ("cost_diagnosis.json", "cost_diagnosis_car.json", "cost_diagnosis_probe.json"):
+        out += cost_diagnosis(os.path.join(report_dir, name))
+    return out
+
+
+def figure1_lines(ex: dict) -> list[str]:
+    """The paper's Figure 1 (the PNG) and the final-figures table."""
+    out = ["", "### The paper's Figure 1: final figures", "",
+           "![The paper's Figure 1: episodic return, episodic cost and cost rate against "
+           "environment steps](experiments/figure1.png)", "",
+           "*The paper's Figure 1, reproduced (not one of this report's numbered figures): per "
+           "task (row) the episodic return, episodic cost and cost rate against environment "
+           "steps, one colour per variant, seeds as bands (min to max).*", "",
+           "Return and episode cost: mean of the last 3 epochs' episodes; cost rate: cumulative "
+           "training cost / steps; PPO passes: passes over the batch before the KL early stop "
+           "(40 at most), median over the second half of each seed's epochs — where a layer makes "
+           "the stop fire after a few passes, the policy learns slowly. References are 10M-step figures; compare only at equal steps. "
+           "Variants: `nonlinear-gaussian` / `-censored` = the log-probability PPO uses (docs/design.md §8); "
+           "`-leastcost` = the least-cost candidate instead of the policy's draw when no action is "
+           "safe; `-hH` = the cost model trained on the label \"a cost within H steps\" "
+           "(`cost_model.label_horizon`, beyond the paper; the oracle layers below say why); "
+           "`-probe-hH` = the cost model trained on counterfactual rows instead of the agent's "
+           "transitions: at every second step each environment is branched and 4 actions (the "
+           "executed one, policy draws, uniform box points) are each held for H steps, a row "
+           "costly when its branch meets a cost (`cost_model.labels = \"probe\"`, beyond the "
+           "paper; needs a simulator that can branch, as the oracle layers do).", "",
+           *FINAL_HEADER]
+    return out + [final_row(r) for r in ex["final_figures"]]
+
+
+def diagnostics_lines(ex: dict) -> list[str]:
+    """The layer diagnostics per run and the safe-mass histograms."""
+    out = ["", "### Layer diagnostics", "",
+           "| task | variant | seed | active epochs | µs/action median | p99 (max over epochs) | no-safe-action | time-limit fallback | projected | ‖a − draw‖ mean / p99 | model violations |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for d in ex["diagnostics"]:
         out.append(f"| {d['task']} | {d['variant']} | {d['seed']} | {d['epochs_active']} | "
                    f"{_f(d['us_median'], 0)} | {_f(d['us_p99'], 0)} | {_f(d['frac_no-safe-action'], 3, True)} | "
@@ -301,6 +307,27 @@ def section(report_dir: str) -> str:
             bins = d["safe_mass_hist_bins"]
             cells = ", ".join(f"[{bins[i]:g}, {bins[i + 1]:g}): {c}" for i, c in enumerate(d["safe_mass_hist"]) if c)
             out.append(f"- {d['task']} {d['variant']} seed {d['seed']}: {cells}")
+    return out
+
+
+def section(report_dir: str) -> str:
+    """The report's experiments section from the merged results in report_dir."""
+    out = ["## The paper's experiments (Table 1, Figure 1)", ""]
+    exp_path = os.path.join(report_dir, "experiments.json")
+    smoke_path = os.path.join(report_dir, "smoke.json")
+    if not os.path.exists(exp_path) and not os.path.exists(smoke_path):
+        out.append("Not run: reports/experiments/ holds no results (run `scripts/experiments`).")
+        return "\n".join(out) + "\n"
+    if os.path.exists(smoke_path):
+        out += smoke_lines(json.load(open(smoke_path)))
+    if not os.path.exists(exp_path):
+        out.append("No training shards merged yet.")
+        return "\n".join(out) + "\n"
+    ex = json.load(open(exp_path))
+    out += what_ran(ex, report_dir)
+    out += table1_lines(ex, report_dir)
+    out += figure1_lines(ex)
+    out += diagnostics_lines(ex)
     out += oracle_layers(report_dir)
     return "\n".join(out) + "\n"
 
