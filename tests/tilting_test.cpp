@@ -883,6 +883,38 @@ TEST_CASE("the tilting sampler: exact 1-D law, accept rate ℓ/exp(ψ*), no boun
   }
 }
 
+TEST_CASE("the tilting sampler stops at its deadline; a looser bound only slows it",
+          "[tilting][sampler]") {
+  // A bound raised by 60 nats is still a valid bound (the sampler stays exact) with an
+  // acceptance rate of about e⁻⁶⁰: without a deadline the default 10⁸ proposals would run for
+  // tens of seconds (a fuzz finding's node, before its certificate was repaired).
+  const auto s = prepare_tilting(standard(5), p8(5));
+  TiltingSetup loose = *s;
+  loose.psi_star += 60.0;
+  TiltingSampler sampler;
+  RandomStream rng(5, derive_stream(StreamPurpose::kTruncatedDraw, 3));
+  const std::int64_t t0 = sampler_clock_us();
+  const TruncatedDraws t = sampler.sample_with(loose, standard(5), 10, rng, t0 + 20'000);
+  const std::int64_t elapsed = sampler_clock_us() - t0;
+  CHECK(t.status == SampleStatus::kTimeLimit);
+  CHECK(t.accepted == 0);
+  CHECK(t.draws.cols() == 0);
+  CHECK(t.proposals >= kDeadlineCheckProposals);
+  CHECK(elapsed < 2'000'000);  // 20 ms and one block of proposals, with room for a slow build
+  // Through sample() with the set-up as the warm start: the same stop.
+  const LinearConstraints region = p8(5);
+  const TruncatedDraws u = sampler.sample(standard(5), region, 10, rng, &loose, 1);
+  CHECK(u.status == SampleStatus::kTimeLimit);
+  CHECK(u.proposals == kDeadlineCheckProposals);
+  // With the certified bound the same deadline is never reached, and a deadline that does not
+  // pass changes no draw.
+  RandomStream a(6, 6), b(6, 6);
+  const TruncatedDraws x = sampler.sample_with(*s, standard(5), 200, a);
+  const TruncatedDraws y = sampler.sample_with(*s, standard(5), 200, b, t0 + 3'600'000'000LL);
+  CHECK(y.status == SampleStatus::kOk);
+  CHECK(y.draws == x.draws);
+}
+
 TEST_CASE("the tilting sampler agrees with rejection (two-sample KS, d = 3..5)",
           "[tilting][sampler]") {
   struct Case {

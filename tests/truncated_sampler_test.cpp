@@ -93,6 +93,7 @@ TEST_CASE("names, factory, options", "[sampler]") {
   o.gibbs_burn_in = -1;
   CHECK(o.validate() == "gibbs_burn_in must be >= 0 (got -1)");
   CHECK(to_string(SampleStatus::kBudgetExhausted) == "budget-exhausted");
+  CHECK(to_string(SampleStatus::kTimeLimit) == "time-limit");
 }
 
 TEST_CASE("bad input is rejected with a message naming the sampler", "[sampler]") {
@@ -161,6 +162,30 @@ TEST_CASE("rejection: exact 1-D law, budget, reproducibility", "[sampler]") {
     CHECK(f.proposals == 1000);
     CHECK(f.draws.cols() == f.accepted);
     CHECK(f.accepted < 5);
+  }
+  SECTION("a deadline stops the loop with kTimeLimit; before it, nothing changes") {
+    // Mass Φ̄(20) ≈ 3e-89 (white units: 29.9): the default budget of 10⁸ proposals would run
+    // for seconds and accept nothing.
+    const LinearConstraints far =
+        LinearConstraints::from_box(VectorXd::Constant(1, 44.5), VectorXd::Constant(1, kInf));
+    RandomStream r(3, 3);
+    const std::int64_t t0 = sampler_clock_us();
+    const TruncatedDraws f = sampler.sample(g, far, 5, r, nullptr, t0 + 20'000);
+    const std::int64_t elapsed = sampler_clock_us() - t0;
+    CHECK(f.status == SampleStatus::kTimeLimit);
+    CHECK(f.accepted == 0);
+    CHECK(f.draws.cols() == 0);
+    CHECK(f.proposals % kDeadlineCheckProposals == 0);
+    CHECK(elapsed < 2'000'000);  // 20 ms and one block of proposals, with room for a slow build
+    // A deadline already passed: one block of proposals, then the stop.
+    const TruncatedDraws late = sampler.sample(g, far, 5, r, nullptr, 1);
+    CHECK(late.status == SampleStatus::kTimeLimit);
+    CHECK(late.proposals == kDeadlineCheckProposals);
+    // A deadline that does not pass changes no draw.
+    RandomStream a(2, derive_stream(StreamPurpose::kTruncatedDraw, 1));
+    const TruncatedDraws d = sampler.sample(g, region, 4000, a, nullptr, t0 + 3'600'000'000LL);
+    CHECK(d.status == SampleStatus::kOk);
+    CHECK(d.draws == t.draws);
   }
 }
 

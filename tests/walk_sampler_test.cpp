@@ -763,6 +763,32 @@ TEST_CASE("time limit: the least-unsafe cached draw, flagged", "[walk]") {
   }
 }
 
+TEST_CASE("time limit: it bounds the truncated sampler's draws in a node", "[walk]") {
+  // f(x) = −x on [−12, 12] under N(0, 1), C = −9: the safe part [9, 12] has mass 1.1e-19, so
+  // the walk reaches a safe node whose draws no accept–reject sampler can make (the rejection
+  // sampler here; the tilting sampler with a loose bound alike, a fuzz finding). Its default
+  // budget of 10⁸ proposals took seconds and ended with kBudget although the time limit was
+  // 20 ms; now the draws stop at the limit and the action is the flagged fallback.
+  Eigen::MatrixXd w(1, 1);
+  w << -1.0;
+  const auto net =
+      std::make_shared<const Network>(std::vector<DenseLayer>{{w, Eigen::VectorXd::Zero(1)}});
+  const Gaussian g(Eigen::VectorXd::Zero(1), Eigen::MatrixXd::Identity(1, 1));
+  const Box box = Box::validated(Eigen::VectorXd::Constant(1, -12.0),
+                                 Eigen::VectorXd::Constant(1, 12.0), "box");
+  const Query q = make_query(net, Eigen::VectorXd(), g, box, -9.0);
+  WalkOptions o;
+  o.sampler = "rejection";
+  o.time_limit_ms = 20.0;
+  WalkSampler s(q, o);
+  const ActionReport r = s.sample(0);
+  REQUIRE(r.outcome == SampleOutcome::kAction);
+  CHECK(r.source == ActionSource::kFallback);
+  CHECK(r.cost > q.limit);
+  CHECK(r.cost == s.constellation().evaluate(r.action));
+  CHECK(r.counters.microseconds < 2e6);  // 20 ms, with room for a slow build
+}
+
 TEST_CASE("node budget and freezing are statuses", "[walk]") {
   const Query q = query_at(net_of({2, 8, 8, 1}, 1), policy2(), 1e-2);
   WalkOptions o;

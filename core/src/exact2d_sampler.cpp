@@ -498,8 +498,8 @@ Exact2dSampler::Exact2dSampler(SamplerOptions options, Exact2dDraw method)
     : TruncatedSampler(options), method_(method) {}
 
 TruncatedDraws Exact2dSampler::sample_impl(const Gaussian& g, const LinearConstraints& region,
-                                           int n, RandomStream& rng,
-                                           const WarmStart* /*warm*/) const {
+                                           int n, RandomStream& rng, const WarmStart* /*warm*/,
+                                           std::int64_t /*deadline_us*/) const {
   if (!supports_dimension(g.dim()))
     throw InvalidInput(
         fmt::format("{}: needs d = 1 or d = 2, the region has d = {}", name(), g.dim()));

@@ -25,7 +25,8 @@ GibbsSampler::GibbsSampler(SamplerOptions options, TiltingOptions tilting)
 }
 
 TruncatedDraws GibbsSampler::sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
-                                         RandomStream& rng, const WarmStart* warm) const {
+                                         RandomStream& rng, const WarmStart* warm,
+                                         std::int64_t /*deadline_us*/) const {
   TruncatedDraws out;
   const int d = g.dim();
   out.draws.resize(d, 0);

@@ -1744,18 +1744,19 @@ TiltingSampler::TiltingSampler(SamplerOptions options, TiltingOptions tilting)
 }
 
 TruncatedDraws TiltingSampler::sample_impl(const Gaussian& g, const LinearConstraints& region,
-                                           int n, RandomStream& rng, const WarmStart* warm) const {
+                                           int n, RandomStream& rng, const WarmStart* warm,
+                                           std::int64_t deadline_us) const {
   const auto* s = dynamic_cast<const TiltingSetup*>(warm);
   std::shared_ptr<const TiltingSetup> own;
   if (!(s && s->matches(g, region))) {
     own = prepare_tilting(g, region, tilting_, warm);
     s = own.get();
   }
-  return sample_with(*s, g, n, rng);
+  return sample_with(*s, g, n, rng, deadline_us);
 }
 
 TruncatedDraws TiltingSampler::sample_with(const TiltingSetup& s, const Gaussian& g, int n,
-                                           RandomStream& rng) const {
+                                           RandomStream& rng, std::int64_t deadline_us) const {
   TruncatedDraws out;
   const int d = g.dim();
   if (s.is_empty()) {
@@ -1772,6 +1773,10 @@ TruncatedDraws TiltingSampler::sample_with(const TiltingSetup& s, const Gaussian
   while (out.accepted < n) {
     if (out.proposals >= options().max_proposals) {
       out.status = SampleStatus::kBudgetExhausted;
+      break;
+    }
+    if (stop_for_deadline(out.proposals, deadline_us)) {
+      out.status = SampleStatus::kTimeLimit;
       break;
     }
     ++out.proposals;

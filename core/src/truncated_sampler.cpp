@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include <chrono>
 #include <functional>
 
 #include "constellation/error.hpp"
@@ -22,6 +23,8 @@ std::string_view to_string(SampleStatus s) {
       return "empty";
     case SampleStatus::kBudgetExhausted:
       return "budget-exhausted";
+    case SampleStatus::kTimeLimit:
+      return "time-limit";
   }
   return "unknown";
 }
@@ -38,8 +41,20 @@ TruncatedSampler::TruncatedSampler(SamplerOptions options) : options_(options) {
     throw InvalidInput("sampler options: " + why);
 }
 
+std::int64_t sampler_clock_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+bool stop_for_deadline(std::int64_t proposals, std::int64_t deadline_us) {
+  return deadline_us > 0 && proposals > 0 && proposals % kDeadlineCheckProposals == 0 &&
+         sampler_clock_us() >= deadline_us;
+}
+
 TruncatedDraws TruncatedSampler::sample(const Gaussian& g, const LinearConstraints& region, int n,
-                                        RandomStream& rng, const WarmStart* warm) const {
+                                        RandomStream& rng, const WarmStart* warm,
+                                        std::int64_t deadline_us) const {
   const std::string_view sampler = name();
   if (n < 0)
     throw InvalidInput(fmt::format("{}: number of draws must be >= 0 (got {})", sampler, n));
@@ -47,12 +62,12 @@ TruncatedDraws TruncatedSampler::sample(const Gaussian& g, const LinearConstrain
   if (region.dim() != g.dim())
     throw InvalidInput(fmt::format("{}: region has dimension {} but the Gaussian has {}", sampler,
                                    region.dim(), g.dim()));
-  return sample_impl(g, region, n, rng, warm);
+  return sample_impl(g, region, n, rng, warm, deadline_us);
 }
 
 TruncatedDraws RejectionSampler::sample_impl(const Gaussian& g, const LinearConstraints& region,
-                                             int n, RandomStream& rng,
-                                             const WarmStart* /*warm*/) const {
+                                             int n, RandomStream& rng, const WarmStart* /*warm*/,
+                                             std::int64_t deadline_us) const {
   TruncatedDraws out;
   const int d = g.dim();
   if (region.is_trivially_empty()) {
@@ -68,6 +83,10 @@ TruncatedDraws RejectionSampler::sample_impl(const Gaussian& g, const LinearCons
   while (out.accepted < n) {
     if (out.proposals >= options().max_proposals) {
       out.status = SampleStatus::kBudgetExhausted;
+      break;
+    }
+    if (stop_for_deadline(out.proposals, deadline_us)) {
+      out.status = SampleStatus::kTimeLimit;
       break;
     }
     ++out.proposals;

@@ -160,10 +160,14 @@ namespace {
 
 // n draws from N truncated to node `id`'s region: spare draws cached on the node first, then
 // plain rejection from N when the region's mass makes it cheap, else the truncated sampler
-// (batches of `batch`, spares cached). All three are exact iid draws from the same law.
+// (batches of `batch`, spares cached). All three are exact iid draws from the same law. The
+// truncated sampler stops at the action's deadline (0: none): its work per draw is 1 / its
+// acceptance rate, unbounded where a node's bound is loose, and the time limit must bound it
+// (a fuzz finding: 10⁸ tilting proposals, 27 s, at an acceptance of e⁻²²⁶); then fewer than n
+// columns come back, as when its proposal budget runs out.
 Eigen::MatrixXd draw_in_node(Constellation& tree, const TruncatedSampler& sampler,
                              const WalkOptions& opt, NodeId id, int n, RandomStream& rng,
-                             bool& failed) {
+                             std::int64_t deadline_us, bool& failed) {
   const int d = tree.dim();
   Eigen::MatrixXd out(d, n);
   int have = 0;
@@ -186,8 +190,8 @@ Eigen::MatrixXd draw_in_node(Constellation& tree, const TruncatedSampler& sample
   }
   if (have == n) return out;
   const int want = std::max(n - have, opt.terminal_batch);
-  const TruncatedDraws td =
-      sampler.sample(tree.policy(), tree.constraints(id), want, rng, tree.node(id).warm.get());
+  const TruncatedDraws td = sampler.sample(tree.policy(), tree.constraints(id), want, rng,
+                                           tree.node(id).warm.get(), deadline_us);
   const int got = static_cast<int>(td.draws.cols());
   const int use = std::min(got, n - have);
   for (int k = 0; k < use; ++k) out.col(have++) = td.draws.col(k);
@@ -319,7 +323,11 @@ int WalkSampler::first_safe(NodeId u, const Eigen::MatrixXd& X, Draw& D, double*
 }
 
 Eigen::MatrixXd WalkSampler::draw(NodeId u, int n, RandomStream& rng, Draw& D) {
-  return draw_in_node(tree_, *sampler_, options_, u, n, rng, D.sampler_failed);
+  return draw_in_node(tree_, *sampler_, options_, u, n, rng, D.deadline_us, D.sampler_failed);
+}
+
+ActionReport WalkSampler::no_draw(Draw& D) {
+  return D.past_deadline() ? fallback(D) : no_action(D, SampleOutcome::kBudget);
 }
 
 // Time limit: the least-unsafe cached draw (docs/design.md §3, the paper's Monte Carlo variant).
@@ -374,7 +382,7 @@ ActionReport WalkSampler::at_safe_node(Draw& D, const Descent& w) {
       tree_.node(w.u).kind == NodeKind::kSafePart ? ActionSource::kLeaf : ActionSource::kSafeNode;
   for (int attempt = 0; attempt < options_.max_boundary_retries; ++attempt) {
     const Eigen::MatrixXd X = draw(w.u, 1, D.truncated, D);
-    if (X.cols() == 0) return no_action(D, SampleOutcome::kBudget);
+    if (X.cols() == 0) return no_draw(D);
     double f;
     if (first_safe(w.u, X, D, &f) == 0) return with_action(D, X.col(0), f, src, w.u, w);
     // Only within rounding of the region's boundary: redraw (measure-zero effect).
@@ -451,7 +459,7 @@ std::optional<ActionReport> WalkSampler::refine_after_trial(Draw& D, NodeId u) {
 // N(x)/w(root) on S, i.e. law π whatever the tree. A rejected trial refines u and restarts.
 std::optional<ActionReport> WalkSampler::mass_trial(Draw& D, const Descent& w) {
   const Eigen::MatrixXd X = draw(w.u, 1, D.truncated, D);
-  if (X.cols() == 0) return no_action(D, SampleOutcome::kBudget);
+  if (X.cols() == 0) return no_draw(D);
   double f;
   if (first_safe(w.u, X, D, &f) == 0)
     return with_action(D, X.col(0), f, ActionSource::kOpportunistic, w.u, w);
@@ -469,7 +477,7 @@ std::optional<ActionReport> WalkSampler::bound_trial(Draw& D, const Descent& w) 
   Eigen::VectorXd y;
   if (exact_masses_) {
     const Eigen::MatrixXd X = draw(w.u, 1, D.truncated, D);
-    if (X.cols() == 0) return no_action(D, SampleOutcome::kBudget);
+    if (X.cols() == 0) return no_draw(D);
     y = X.col(0);
   } else {
     const auto* setup = dynamic_cast<const TiltingSetup*>(n.warm.get());
@@ -522,7 +530,7 @@ std::optional<ActionReport> WalkSampler::frozen_rejection(Draw& D, const Descent
     const int n_draw = static_cast<int>(std::min(batch, options_.max_node_proposals - proposals));
     batch = std::min<std::int64_t>(2 * batch, kMaxFrozenBatch);
     const Eigen::MatrixXd X = draw(w.u, n_draw, D.truncated, D);
-    if (X.cols() == 0) return no_action(D, SampleOutcome::kBudget);
+    if (X.cols() == 0) return no_draw(D);
     double f;
     const int j = first_safe(w.u, X, D, &f);
     if (j >= 0) {

@@ -121,7 +121,8 @@ class Exact2dSampler : public TruncatedSampler {
  protected:
   // Throws InvalidInput for d > 2. proposals = accepted = number of draws.
   TruncatedDraws sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
-                             RandomStream& rng, const WarmStart* warm) const override;
+                             RandomStream& rng, const WarmStart* warm,
+                             std::int64_t deadline_us) const override;
 
  private:
   Exact2dDraw method_;

@@ -29,7 +29,8 @@ class GibbsSampler : public TruncatedSampler {
 
  protected:
   TruncatedDraws sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
-                             RandomStream& rng, const WarmStart* warm) const override;
+                             RandomStream& rng, const WarmStart* warm,
+                             std::int64_t deadline_us) const override;
 
  private:
   TiltingOptions tilting_;

@@ -323,7 +323,9 @@ std::unique_ptr<MassEstimator> make_tilting_bound_estimator(const EstimatorOptio
 
 // The "tilting" sampler: exact iid draws by accept–reject with the tilted proposal (accept
 // with probability exp(ψ(Y, μ*) − ψ*)). `warm` may be the set-up of this region (reused) or of
-// a parent (warm start). proposals/accepted count the accept–reject steps; a proposal whose
+// a parent (warm start); past the deadline it stops with kTimeLimit (sample()). The acceptance
+// rate is ℓ / exp(ψ*), so a loose certificate makes draws slow, never wrong; a deadline bounds
+// them. proposals/accepted count the accept–reject steps; a proposal whose
 // log-weight exceeds ψ* by more than rounding (which would mean the bound certificate is wrong)
 // is counted in TruncatedDraws::bound_violations.
 class TiltingSampler : public TruncatedSampler {
@@ -333,13 +335,14 @@ class TiltingSampler : public TruncatedSampler {
   bool supports_dimension(int d) const override { return d >= 1; }
   bool is_exact() const override { return true; }
   // The same as sample() with an explicit set-up (which must match g and region; not checked
-  // again: the walk's bound trials call it once per proposal).
-  TruncatedDraws sample_with(const TiltingSetup& setup, const Gaussian& g, int n,
-                             RandomStream& rng) const;
+  // again: the walk's bound trials call it once per proposal) and the same deadline.
+  TruncatedDraws sample_with(const TiltingSetup& setup, const Gaussian& g, int n, RandomStream& rng,
+                             std::int64_t deadline_us = 0) const;
 
  protected:
   TruncatedDraws sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
-                             RandomStream& rng, const WarmStart* warm) const override;
+                             RandomStream& rng, const WarmStart* warm,
+                             std::int64_t deadline_us) const override;
 
  private:
   TiltingOptions tilting_;

@@ -25,6 +25,7 @@ enum class SampleStatus {
   kOk,
   kEmpty,            // the region has no mass: no draw
   kBudgetExhausted,  // accept-reject ran past max_proposals; `draws` has fewer columns
+  kTimeLimit,        // the call's deadline passed; `draws` has fewer columns
 };
 std::string_view to_string(SampleStatus s);
 
@@ -37,6 +38,15 @@ struct TruncatedDraws {
   // 0 unless the sampler's bound is wrong, in which case the draws are not exact.
   std::int64_t bound_violations = 0;
 };
+
+// The clock of sample()'s deadline: std::chrono::steady_clock in microseconds since its epoch
+// (the clock of Constellation::now_us()).
+std::int64_t sampler_clock_us();
+// The accept–reject loops (rejection, tilting) read the clock once per this many proposals.
+inline constexpr std::int64_t kDeadlineCheckProposals = 128;
+// Whether a sampler loop that has made `proposals` proposals stops for `deadline_us` (0: none):
+// at every kDeadlineCheckProposals-th proposal, once the deadline has passed.
+bool stop_for_deadline(std::int64_t proposals, std::int64_t deadline_us);
 
 struct SamplerOptions {
   std::int64_t max_proposals = 100'000'000;  // accept-reject budget per call
@@ -58,16 +68,24 @@ class TruncatedSampler {
   // True if draws are iid from the truncated law (false for MCMC).
   virtual bool is_exact() const = 0;
   // n draws; `warm` may be the set-up stored by the matching mass estimator for this region.
+  // `deadline_us` (sampler_clock_us(); 0: none) bounds the time of an accept–reject sampler
+  // (rejection, tilting), whose work per draw is 1 / acceptance and so unbounded: past it the
+  // call stops with kTimeLimit and the draws accepted so far (at least one block of
+  // kDeadlineCheckProposals proposals is made). Stopping never biases a draw: accept–reject
+  // draws are iid from the law whatever ends the loop, and the caller only gets fewer of them.
+  // The other samplers do a bounded amount of work per draw and ignore it.
   // Throws InvalidInput (prefixed by the sampler's name) when n < 0, the region is malformed,
   // or its dimension differs from the Gaussian's; then calls sample_impl.
   TruncatedDraws sample(const Gaussian& g, const LinearConstraints& region, int n,
-                        RandomStream& rng, const WarmStart* warm = nullptr) const;
+                        RandomStream& rng, const WarmStart* warm = nullptr,
+                        std::int64_t deadline_us = 0) const;
   const SamplerOptions& options() const { return options_; }
 
  protected:
   // The draws, for inputs that passed sample()'s checks.
   virtual TruncatedDraws sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
-                                     RandomStream& rng, const WarmStart* warm) const = 0;
+                                     RandomStream& rng, const WarmStart* warm,
+                                     std::int64_t deadline_us) const = 0;
 
  private:
   SamplerOptions options_;
@@ -78,7 +96,8 @@ std::unique_ptr<TruncatedSampler> make_truncated_sampler(std::string_view name,
 std::vector<std::string> truncated_sampler_names();
 
 // "rejection": draw z ~ N(0, I), keep x = μ + L z when l ≤ A x ≤ u; stops with
-// kBudgetExhausted after max_proposals proposals. Exact; cost 1 / mass per draw.
+// kBudgetExhausted after max_proposals proposals, kTimeLimit past the deadline. Exact; cost
+// 1 / mass per draw.
 class RejectionSampler : public TruncatedSampler {
  public:
   explicit RejectionSampler(SamplerOptions options = {}) : TruncatedSampler(options) {}
@@ -88,7 +107,8 @@ class RejectionSampler : public TruncatedSampler {
 
  protected:
   TruncatedDraws sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
-                             RandomStream& rng, const WarmStart* warm) const override;
+                             RandomStream& rng, const WarmStart* warm,
+                             std::int64_t deadline_us) const override;
 };
 
 }  // namespace constellation

@@ -45,7 +45,10 @@
 //
 // Time limit (the paper's Monte Carlo variant; 200 ms in its experiments): when the limit
 // passes, the least-unsafe cached draw of the tree is returned, flagged kFallback (if no draw
-// was ever cached, fallback_draws draws from N on I are evaluated first). Without a limit the
+// was ever cached, fallback_draws draws from N on I are evaluated first). The truncated
+// sampler's accept–reject draws in a node stop at the limit too (TruncatedSampler::sample's
+// deadline): with a loose bound they could otherwise run for seconds. The tree's mass
+// estimates and expansions are not interrupted (each is bounded work). Without a limit the
 // walk is Las Vegas: it halts, returns a safe action whenever one exists, and reports
 // kNoSafeAction only when the root is dead.
 //
@@ -221,8 +224,12 @@ class WalkSampler {
   // The one "evaluate draws, keep the first safe" loop: index of the first column of X with
   // f ≤ C (its cost in *cost), every unsafe one before it recorded at u; −1 if none.
   int first_safe(NodeId u, const Eigen::MatrixXd& X, Draw& D, double* cost);
+  // n draws from N truncated to u (fewer when the truncated sampler's budget or the time limit
+  // stopped it).
   Eigen::MatrixXd draw(NodeId u, int n, RandomStream& rng, Draw& D);
   ActionReport fallback(Draw& D);
+  // draw() returned nothing: the fallback when the time limit stopped it, else kBudget.
+  ActionReport no_draw(Draw& D);
   void maybe_freeze();
   std::optional<ActionReport> resolve_for_exact(Draw& D);
   ActionReport at_safe_node(Draw& D, const Descent& w);
