@@ -535,6 +535,95 @@ TEST_CASE("an LP that fails never makes a region empty", "[tilting]") {
         kZ * std::hypot(e1.relative_error, e2.relative_error));
 }
 
+// Finding 5 of the fuzz runs (fuzz/corpus/fuzz_censored/finding-walk-draw-loose-tilt, a terminal
+// node of that input's tree): d = 3, standard deviations 2.9e-4, 2.2e-2 and 1.0e-4, the box cut
+// by one row about 1 260 σ out. The saddle point lies on a kink (a projection row meets the cut
+// row) in a far tail, where the truncated normals' variances are ~1/b² ≈ 6e-7, so the tilt moves
+// by hundreds for a step of y below 1e-4. The homotopy's first stage (τ = 0.1) ended by Newton
+// on a good tilt (μ = 0.42, −2.9e-8); from τ = 0.01 on the reduced ascent stopped on the flat φ_τ
+// (within 0.08 nats of its maximum) at μ₀ = −404 … −278, μ₁ = 0.006, and μ₁ > 0 over a support
+// that reaches 36 000 below the saddle point made the certificate 225.7 nats loose: the tilting
+// sampler's acceptance was e⁻²²⁶, and the walk's draws there ran through the sampler's budget of
+// 10⁸ proposals (27 s). The certificate is now the smallest over the homotopy's stages.
+namespace {
+struct FarTailKinkCase {
+  Gaussian g;
+  LinearConstraints region;
+};
+FarTailKinkCase far_tail_kink_case() {
+  MatrixXd A(4, 3);
+  A << 1, 0, 0,  //
+      0, 1, 0,   //
+      0, 0, 1,   //
+      0.017913451418280602, -6.1913891613585292e-06, 3.1660270565225801e-06;
+  const VectorXd lower = (VectorXd(4) << -64.34765625, -793.5, 109.1171875, -kInf).finished();
+  const VectorXd upper = (VectorXd(4) << -63.347596883773804, -0.9730377197265625, 110.117431640625,
+                          -1.1409248594331227)
+                             .finished();
+  const VectorXd mean = (VectorXd(3) << -63.34765625, -1.0, 110.1171875).finished();
+  const VectorXd sd =
+      (VectorXd(3) << 0.00028809905052185059, 0.021914482116699219, 0.00010322034358978271)
+          .finished();
+  return {Gaussian::from_std(mean, sd, "sd"), LinearConstraints{A, lower, upper}};
+}
+
+// log P by nested Gauss–Kronrod in white coordinates z: the cut row bounds z₀ above by
+// t(z₁, z₂) ≈ −1 260 (the box's bounds on z₀, −3 471 and 0.21, are far from it: Φ(−3 471) is
+// negligible), so P = ∫∫ φ(z₁) φ(z₂) Φ(t(z₁, z₂)) over the box's z₁, z₂ (40 units from the peak
+// of the integrand, at z₁'s upper bound and z₂ = 0, suffice).
+double far_tail_kink_log_exact() {
+  const FarTailKinkCase c = far_tail_kink_case();
+  const VectorXd mean = c.g.mean();
+  const VectorXd sd = c.g.covariance().diagonal().cwiseSqrt();
+  const VectorXd b = c.region.A.row(3).transpose().cwiseProduct(sd);
+  const double t0 = c.region.upper[3] - c.region.A.row(3).dot(mean);
+  auto bound = [&](int i, bool upper) {
+    return ((upper ? c.region.upper[i] : c.region.lower[i]) - mean[i]) / sd[i];
+  };
+  const double u0 = bound(0, true), u1 = bound(1, true), l1 = bound(1, false);
+  const double u2 = bound(2, true), l2 = bound(2, false);
+  auto log_f = [&](double z1, double z2) {
+    const double t = std::min(u0, (t0 - b[1] * z1 - b[2] * z2) / b[0]);
+    return -0.5 * (z1 * z1 + z2 * z2) - std::log(2.0 * M_PI) + log_normal_cdf(t);
+  };
+  const double peak = log_f(u1, 0.0);
+  using GK = boost::math::quadrature::gauss_kronrod<double, 61>;
+  auto inner = [&](double z1) {
+    return GK::integrate([&](double z2) { return std::exp(log_f(z1, z2) - peak); },
+                         std::max(l2, -40.0), u2, 8, 1e-12);
+  };
+  return peak + std::log(GK::integrate(inner, std::max(l1, u1 - 40.0), u1, 8, 1e-12));
+}
+}  // namespace
+
+TEST_CASE("fuzz finding: a far-tail kink where the homotopy's late stages end on a loose tilt",
+          "[tilting]") {
+  const FarTailKinkCase c = far_tail_kink_case();
+  const double log_exact = far_tail_kink_log_exact();
+  REQUIRE(log_exact < -7.9e5);
+  REQUIRE(log_exact > -8.0e5);
+  const auto s = prepare_tilting(c.g, c.region);
+  CHECK(s->solve == TiltingSolve::kFallback);  // the homotopy, with the reduced ascent
+  CHECK(s->psi_star >= log_exact);
+  CHECK(s->psi_star <= log_exact + 1.0);  // was 225.7 nats above
+  // The sampler accepts (rate ℓ / exp(ψ*) ≥ e⁻¹; it was e⁻²²⁶) and no weight exceeds ψ*.
+  TiltingSampler sampler;
+  RandomStream rng(7, derive_stream(StreamPurpose::kTruncatedDraw, 5));
+  const TruncatedDraws t = sampler.sample_with(*s, c.g, 200, rng, sampler_clock_us() + 10'000'000);
+  CHECK(t.status == SampleStatus::kOk);
+  CHECK(t.accepted == 200);
+  CHECK(t.bound_violations == 0);
+  int outside = 0;
+  for (Eigen::Index j = 0; j < t.draws.cols(); ++j) outside += !c.region.contains(t.draws.col(j));
+  CHECK(outside == 0);
+  // The estimate is reliable and right (with the loose bound its certified worst case failed).
+  const TiltingEstimator est({.samples = 2000});
+  const MassEstimate e = est.estimate(c.g, c.region, rng);
+  CHECK(e.reliable());
+  CHECK(std::abs(e.log_probability - log_exact) <= kZ * e.relative_error + 1e-6);
+  CHECK(e.log_upper_bound == s->psi_star);
+}
+
 TEST_CASE("m > d polytopes: orderings P8, P9 and triangles, simplex, cut cube", "[tilting]") {
   struct Case {
     const char* name;

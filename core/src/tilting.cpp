@@ -11,7 +11,9 @@
 #include <boost/math/quadrature/gauss.hpp>
 #include <cassert>
 #include <cmath>
+#include <iterator>
 #include <limits>
+#include <vector>
 
 #include "constellation/error.hpp"
 #include "constellation/lattice_rule.hpp"
@@ -1058,14 +1060,22 @@ bool newton_from_starts(const TiltingSetup* parent, const Eigen::VectorXd& y_col
   return solved;
 }
 
+// A point (y, μ) of the saddle-point solve and the temperature τ of its stage (0: the exact
+// system): a candidate tilt for the certified bound.
+struct SolvePoint {
+  Eigen::VectorXd y, mu;
+  double tau = 0.0;
+};
+
 // 2. The saddle lies on a kink of the merged intervals (or Newton failed from its start): a
 //    homotopy on ψ_τ (log-sum-exp limits, smooth and still convex–concave), τ = 10^−1 … 10^−8,
 //    each stage by Newton from the previous stage's point, else by the damped ascent on φ_τ.
 //    Stages are limited by rounding: ∇ψ_τ varies on the scale τ, so its tolerance is
-//    max(tol, 1e-15/τ). Sets s->solve; returns the last τ reached (0 if none).
+//    max(tol, 1e-15/τ). Sets s->solve; returns the last τ reached (0 if none) and appends the
+//    end point of every stage that succeeded to `stages` (the last one is (*y, *mu)).
 double smoothing_homotopy(const Eigen::VectorXd& y_cold, const Eigen::VectorXd& mu_cold,
                           const TiltingOptions& options, TiltingSetup* s, Eigen::VectorXd* y,
-                          Eigen::VectorXd* mu) {
+                          Eigen::VectorXd* mu, std::vector<SolvePoint>* stages) {
   const auto p = y_cold.size();
   if (!strictly_inside(*s, *y) || !tilting_psi_system(*s, *y, *mu, nullptr, nullptr, nullptr)) {
     *y = y_cold;
@@ -1094,6 +1104,7 @@ double smoothing_homotopy(const Eigen::VectorXd& y_cold, const Eigen::VectorXd& 
     *y = y2;
     *mu = mu2;
     tau_final = tau;
+    stages->push_back({y2, mu2, tau});
   }
   s->solve = !last_stage   ? TiltingSolve::kNotConverged
              : used_ascent ? TiltingSolve::kFallback
@@ -1300,43 +1311,77 @@ double trust_region_bound(const TiltingSetup& m, const Eigen::VectorXd& y,
   return kInf;
 }
 
+// The tilted certificates at one point (y, μ) of a solve that did not converge on the exact
+// system (see certified_log_bound): the smallest of linearized_bound at (y, μ) with the exact ψ
+// and, at the end of the Newton ascent with μ fixed on a weighted majorant of ψ(·, μ) (weights
+// at y, temperature τ), linearized_bound and trust_region_bound. +∞ when none applies.
+double tilted_certificate(const TiltingSetup& s, const SolvePoint& point, const Eigen::VectorXd& lo,
+                          const Eigen::VectorXd& hi, int* iterations) {
+  double tilted = linearized_bound(s, point.y, point.mu, lo, hi);
+  const TiltingSetup majorant = weighted_majorant(s, point.y, point.tau);
+  Eigen::VectorXd y_end = point.y;
+  double sup = kInf;
+  maximize_over_y(majorant, point.mu, &y_end, kMajorantIterations, &sup, iterations);
+  return std::min({tilted, linearized_bound(majorant, y_end, point.mu, lo, hi),
+                   trust_region_bound(majorant, y_end, point.mu)});
+}
+
 // The certified bound ψ* ≥ sup_y ψ(y, μ*) over the proposal's support (docs/design.md §3.5),
-// and s->kkt_residual. ψ(y, μ) at a point that is not the saddle point is no bound: ℓ ≤
-// sup_y exp ψ(y, μ) holds for every μ (Botev 2017, eq. (10), with μ only deciding how tight),
-// but ψ(y, μ) equals that supremum only where y maximises ψ(·, μ), i.e. where ∇_y ψ = 0 (on the
-// concave active pieces); with ∇_y ψ ≠ 0 it is strictly below the supremum, and may be below ℓ
-// (a fuzz finding: KKT residual 2.7e4, ψ 3.05 nats below log ℓ). So:
+// the tilt μ* and point y* it belongs to, and s->kkt_residual there. ψ(y, μ) at a point that is
+// not the saddle point is no bound: ℓ ≤ sup_y exp ψ(y, μ) holds for every μ (Botev 2017,
+// eq. (10), with μ only deciding how tight), but ψ(y, μ) equals that supremum only where y
+// maximises ψ(·, μ), i.e. where ∇_y ψ = 0 (on the concave active pieces); with ∇_y ψ ≠ 0 it is
+// strictly below the supremum, and may be below ℓ (a fuzz finding: KKT residual 2.7e4, ψ 3.05
+// nats below log ℓ). So:
 //  * after Newton on the exact system (‖∇ψ‖_∞ ≤ tolerance, 1e-10) ψ(y*, μ*) is the supremum:
 //    the active pieces' ψ is concave in y, majorises ψ and is stationary at y*;
-//  * otherwise (a homotopy, or no convergence) the smallest of three concavity certificates,
-//    each valid whatever the solve: linearized_bound at (y*, μ*) with the exact ψ, and, at the
-//    end of the Newton ascent with μ* fixed on a weighted majorant of ψ(·, μ*) (weights at y*,
-//    temperature τ_final), where the gradient is small, linearized_bound and
-//    trust_region_bound (for supports open where the gradient points), both then close to
-//    that majorant's supremum;
+//  * otherwise (a homotopy, or no convergence) the smallest of three concavity certificates
+//    (tilted_certificate), each valid whatever the solve, over the solve's points: the last one
+//    and the end of every homotopy stage before it. The earlier stages matter where the solve
+//    is ill-conditioned: in a far tail the tilt moves by hundreds for a step of y below 1e-4
+//    (the variance of a truncated normal there is ~1/b²), so a late stage that "converged" on
+//    the flat φ_τ can end on a tilt whose certificate is hundreds of nats looser than an
+//    earlier stage's (a fuzz finding: 225.7 nats at τ ≤ 1e-2 against 0.05 at τ = 0.1, which
+//    left the tilting sampler an acceptance of e⁻²²⁶). The last point wins ties;
 //  * if the untilted certificate is smaller, the tilt is dropped: with μ = 0 every factor of the
 //    weight is a probability, so ψ(y, 0) ≤ log(Φ(b₀) − Φ(a₀)) (the first group's interval,
 //    independent of y).
-// So ψ* bounds every proposal's log-weight up to rounding, whatever the solve.
-double certified_log_bound(const Eigen::VectorXd& y, Eigen::VectorXd* mu, double tau_final,
-                           TiltingSetup* s) {
+// So ψ* bounds every proposal's log-weight up to rounding, whatever the solve. `points` is not
+// empty; its last entry is the solve's final point.
+double certified_log_bound(const std::vector<SolvePoint>& points, TiltingSetup* s,
+                           Eigen::VectorXd* y, Eigen::VectorXd* mu) {
   const int r = s->pivots, p = r - 1;
-  Eigen::VectorXd F;
+  auto residual = [&](const SolvePoint& point, double* psi) {
+    Eigen::VectorXd F;
+    *psi = -kInf;
+    tilting_psi_system(*s, point.y, point.mu, psi, &F, nullptr);
+    return F.size() ? F.lpNorm<Eigen::Infinity>() : 0.0;
+  };
   double psi = -kInf;
-  tilting_psi_system(*s, y, *mu, &psi, &F, nullptr);
-  s->kkt_residual = F.size() ? F.lpNorm<Eigen::Infinity>() : 0.0;
-  if (s->solve == TiltingSolve::kNewton) return psi;
+  const SolvePoint* best = &points.back();
+  if (s->solve == TiltingSolve::kNewton) {
+    s->kkt_residual = residual(*best, &psi);
+    *y = best->y;
+    *mu = best->mu;
+    return psi;
+  }
   Eigen::VectorXd lo, hi;
   support_box(*s, p, &lo, &hi);
-  double tilted = linearized_bound(*s, y, *mu, lo, hi);
-  const TiltingSetup majorant = weighted_majorant(*s, y, tau_final);
-  Eigen::VectorXd y_end = y;
-  double sup = kInf;
-  maximize_over_y(majorant, *mu, &y_end, kMajorantIterations, &sup, &s->newton_iterations);
-  tilted = std::min({tilted, linearized_bound(majorant, y_end, *mu, lo, hi),
-                     trust_region_bound(majorant, y_end, *mu)});
+  double tilted = kInf;
+  for (auto it = points.rbegin(); it != points.rend(); ++it) {
+    // A stage that ended where a later one did (it made no step) gives nothing new.
+    if (it != points.rbegin() && it->y == std::prev(it)->y && it->mu == std::prev(it)->mu) continue;
+    const double c = tilted_certificate(*s, *it, lo, hi, &s->newton_iterations);
+    if (c < tilted) {
+      tilted = c;
+      best = &*it;
+    }
+  }
+  *y = best->y;
+  *mu = best->mu;
+  s->kkt_residual = residual(*best, &psi);
   double a, b;
-  s->interval(0, y.data(), &a, &b);
+  s->interval(0, y->data(), &a, &b);
   const double untilted = log_tn_mass(a, b);
   if (tilted <= untilted) return tilted;
   // The tilted certificates are looser than the untilted one (an unconverged μ* can make them
@@ -1417,11 +1462,14 @@ std::shared_ptr<const TiltingSetup> prepare_tilting(const Gaussian& g,
   const Eigen::VectorXd y_cold = yhat.head(p), mu_cold = Eigen::VectorXd::Zero(p);
   Eigen::VectorXd y, mu;
   double tau_final = 0.0;
+  std::vector<SolvePoint> points;
   if (newton_from_starts(parent, y_cold, mu_cold, options, s.get(), &y, &mu))
     s->solve = TiltingSolve::kNewton;
   else
-    tau_final = smoothing_homotopy(y_cold, mu_cold, options, s.get(), &y, &mu);
-  const double psi = certified_log_bound(y, &mu, tau_final, s.get());
+    tau_final = smoothing_homotopy(y_cold, mu_cold, options, s.get(), &y, &mu, &points);
+  if (points.empty() || points.back().y != y || points.back().mu != mu)
+    points.push_back({y, mu, tau_final});
+  const double psi = certified_log_bound(points, s.get(), &y, &mu);
 
   s->y_star.resize(r);
   s->y_star.head(p) = y;

@@ -56,7 +56,10 @@
 // convex combination of its pieces' limits) at the end of a Newton ascent with μ* fixed; and,
 // for supports open where the gradient points, the same over a trust region of about one Newton
 // unit around that end point, used when the majorant is below its centre value on the region's
-// boundary (checked by the linearisation at each face centre). If the untilted certificate is
+// boundary (checked by the linearisation at each face centre); these at the solve's last point
+// and at the end of every homotopy stage before it, the smallest winning with its (y, μ) as
+// (y*, μ*): in a far tail a late stage can end on a tilt far looser than an earlier stage's (a
+// fuzz finding: 225.7 nats against 0.05). If the untilted certificate is
 // smaller, μ* = 0, whose weight is a product of probabilities, and ψ* = the log mass of the
 // first group's interval. So every proposal's log-weight is ≤ ψ* (up to rounding) whatever the
 // solve. Iterations of all stages are counted.
