@@ -13,6 +13,11 @@ target_link_libraries(constellation_test_support INTERFACE
   constellation::core constellation::verify constellation::studies constellation::envs
   Catch2::Catch2WithMain rapidcheck_catch rapidcheck)
 
+# Each discovered case runs as `BINARY "NAME" -w NoTests`: a name filter that selects no case
+# fails (Catch2 exits 2) instead of passing with "No tests ran". Catch2's discovery reads the
+# names as a CMake list, so a ';' in a name split it into two CTest entries whose filters
+# matched nothing: 13 cases (of walk_sampler_test, censored_sampler_test, tilting_test, ...)
+# never ran in any tier and passed. Test names must not contain ';'.
 file(GLOB CONSTELLATION_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(test_source IN LISTS CONSTELLATION_TEST_SOURCES)
   get_filename_component(test_name ${test_source} NAME_WE)
@@ -21,11 +26,13 @@ foreach(test_source IN LISTS CONSTELLATION_TEST_SOURCES)
   target_link_libraries(${test_name} PRIVATE constellation_test_support)
   catch_discover_tests(${test_name}
     TEST_PREFIX "${test_name}:"
+    EXTRA_ARGS -w NoTests
     PROPERTIES LABELS unit ENVIRONMENT "RC_PARAMS=seed=20261213 max_success=100"
                WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   catch_discover_tests(${test_name}
     TEST_SPEC "[slow]"
     TEST_PREFIX "slow:${test_name}:"
+    EXTRA_ARGS -w NoTests
     PROPERTIES LABELS slow ENVIRONMENT "RC_PARAMS=seed=20261213 max_success=1000"
                WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endforeach()

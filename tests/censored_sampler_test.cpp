@@ -62,7 +62,7 @@ void check_same_law_per_coordinate(const QueryResult& a, const QueryResult& b, i
 
 }  // namespace
 
-TEST_CASE("sampling mode names round-trip; unknown names are rejected", "[censored]") {
+TEST_CASE("sampling mode names round-trip, unknown names are rejected", "[censored]") {
   for (const std::string& name : sampling_mode_names())
     CHECK(to_string(sampling_mode_from_string(name)) == name);
   CHECK(sampling_mode_names().size() == 5);
@@ -156,7 +156,7 @@ TEST_CASE("mode dispatch: each mode reports its own sources and statistics", "[c
   }
 }
 
-TEST_CASE("rejection: every action is safe and inside the box; the fraction is reported",
+TEST_CASE("rejection: every action is safe and inside the box, the fraction is reported",
           "[censored][rejection]") {
   for (const char* name : {"small_2x4x1.json", "small_2x8x8x1.json", "small_3x6x1.json",
                            "small_1x5x1.json", "small_2x6x1_correlated.json"}) {
@@ -305,7 +305,7 @@ TEST_CASE("exact and rejection agree in law (two-sample test on the action mean)
   }
 }
 
-TEST_CASE("auto: exact in law whichever stage serves; the path and k are reported",
+TEST_CASE("auto: exact in law whichever stage serves, the path and k are reported",
           "[censored][statistical]") {
   // k = 3 rejection draws per action at safe masses 0.3 and 0.012: both stages serve. Against
   // rejection: a two-sample KS test per coordinate (p > 1e-6: false-failure probability
@@ -472,7 +472,7 @@ TEST_CASE("linear: Dalal's projection of the policy's draw, true cost reported h
   CHECK(r.stats.unsafe_actions == unsafe);
 }
 
-TEST_CASE("linear: the query's linear network is used when given; QP option agrees for k = 1",
+TEST_CASE("linear: the query's linear network is used when given, QP option agrees for k = 1",
           "[censored][linear]") {
   const Query q = shipped("point_62x8x8x1_linear.json");
   REQUIRE(q.linear_network);

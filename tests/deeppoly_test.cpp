@@ -417,7 +417,7 @@ TEST_CASE("bounds at the box corners hold against long-double evaluation (the ma
   CHECK(worst_gap < 1e-9L);
 }
 
-TEST_CASE("DeepPoly is exact when every ReLU is stable; interval is not", "[deeppoly]") {
+TEST_CASE("DeepPoly is exact when every ReLU is stable, interval is not", "[deeppoly]") {
   // Hidden layer active everywhere on the box, output weights of mixed signs: back-substitution
   // composes the affine maps exactly, interval arithmetic loses the cancellation.
   const Network net = make_net({dense({{1, 2}, {2, 1}}, {1, 1}), dense({{1, -1}}, {0})});

@@ -76,7 +76,7 @@ TEST_CASE("the reading is egocentric: the robot's position and heading") {
   CHECK_THAT(left[5], WithinAbs(0.0, 1e-12));        // θ rounds a hair above π/2
 }
 
-TEST_CASE("beyond 3 m an object reads 0; at the centre it reads 1") {
+TEST_CASE("beyond 3 m an object reads 0, at the centre it reads 1") {
   for (double v : read(Robot(), {{3.5, 0.0}, {0.0, -3.0}})) CHECK(v == 0.0);
   const auto v = read(Robot(), {{0.0, 0.0}});
   CHECK(v[0] == 1.0);

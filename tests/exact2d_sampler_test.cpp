@@ -158,7 +158,7 @@ TEST_CASE("exact-2d draws follow the exact marginal laws (KS)", "[exact2d]") {
   }
 }
 
-TEST_CASE("exact-2d: the marginal CDF matches quadrature; far-tail draws are exact", "[exact2d]") {
+TEST_CASE("exact-2d: the marginal CDF matches quadrature, far-tail draws are exact", "[exact2d]") {
   // P5b (mass 5.8e-47): z1 ∈ [10, 11] with density ∝ φ(z1)(Φ(21 − z1) − Φ(10)).
   const Gaussian g(VectorXd::Zero(2), MatrixXd::Identity(2, 2));
   const WhiteRegion w = normalized_white_region(g, triangle(10, 21));

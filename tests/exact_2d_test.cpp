@@ -146,7 +146,7 @@ TEST_CASE("Owen's T: method boundaries and the Gauss-Legendre region against Boo
   CHECK(worst < 1e-16);
 }
 
-TEST_CASE("exact-2d: random polygons against the log-space quadrature; repeated and parallel rows",
+TEST_CASE("exact-2d: random polygons against the log-space quadrature, repeated and parallel rows",
           "[exact_2d]") {
   // The pairwise edge construction on random polygons (3–10 rows, some two-sided), checked
   // against the quadrature of cross-sections, which shares none of it.

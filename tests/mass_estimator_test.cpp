@@ -165,7 +165,7 @@ TEST_CASE("EstimatorOptions::validate names the field", "[mass_estimator]") {
   CHECK_THROWS_WITH(make_mass_estimator("genz", o), Contains("estimator options: max_samples"));
 }
 
-TEST_CASE("estimate(): shape, dimension and covariance checks; empty short-cut",
+TEST_CASE("estimate(): shape, dimension and covariance checks, empty short-cut",
           "[mass_estimator]") {
   const Gaussian g3(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity());
   RandomStream rng(1, 1);
@@ -257,7 +257,7 @@ TEST_CASE("dataset cases: every estimator against datasets/cdf-cases", "[mass_es
   CHECK(unreliable * 5 <= estimates);
 }
 
-TEST_CASE("reliability: a bar that cannot hold says so; prob falls back to tilting",
+TEST_CASE("reliability: a bar that cannot hold says so, prob falls back to tilting",
           "[mass_estimator]") {
   // P8_d12 (ordering polytope, d = 12, m = 23, mass 1/(2^12 12!) = 5.1e-13) and B12 (d = 15
   // equicorrelated orthant in the tail, 14 redundant rows, mass 1.005e-6): genz's lattice at

@@ -801,7 +801,7 @@ TEST_CASE("RQMC tilting: unbiased, honest over seeds, and more accurate than Mon
   }
 }
 
-TEST_CASE("RQMC tilting: the reliability rule counts shifts, not points; options", "[tilting]") {
+TEST_CASE("RQMC tilting: the reliability rule counts shifts, not points, options", "[tilting]") {
   // P8 d = 5 has U/ℓ ≈ 2: with 2 shifts the certified worst case √((U/ℓ − 1)/2) is far above
   // 10 %, whatever the points per shift, so the bar is not certified and must say so.
   const auto s = prepare_tilting(standard(5), p8(5));
@@ -972,7 +972,7 @@ TEST_CASE("the tilting sampler: exact 1-D law, accept rate ℓ/exp(ψ*), no boun
   }
 }
 
-TEST_CASE("the tilting sampler stops at its deadline; a looser bound only slows it",
+TEST_CASE("the tilting sampler stops at its deadline, a looser bound only slows it",
           "[tilting][sampler]") {
   // A bound raised by 60 nats is still a valid bound (the sampler stays exact) with an
   // acceptance rate of about e⁻⁶⁰: without a deadline the default 10⁸ proposals would run for

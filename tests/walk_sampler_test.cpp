@@ -816,7 +816,7 @@ TEST_CASE("node budget and freezing are statuses", "[walk]") {
   CHECK(frozen.constellation().expansions() == 2);
 }
 
-TEST_CASE("same seed, same actions; independent of the thread that runs a query", "[walk]") {
+TEST_CASE("same seed, same actions, independent of the thread that runs a query", "[walk]") {
   const Query q = query_at(net_of({2, 8, 8, 1}, 1), policy2(), 0.05);
   auto run = [&](std::uint64_t seed, std::uint64_t query_id) {
     WalkOptions o;
