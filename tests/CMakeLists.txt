@@ -16,8 +16,9 @@ target_link_libraries(constellation_test_support INTERFACE
 # Each discovered case runs as `BINARY "NAME" -w NoTests`: a name filter that selects no case
 # fails (Catch2 exits 2) instead of passing with "No tests ran". Catch2's discovery reads the
 # names as a CMake list, so a ';' in a name split it into two CTest entries whose filters
-# matched nothing: 13 cases (of walk_sampler_test, censored_sampler_test, tilting_test, ...)
-# never ran in any tier and passed. Test names must not contain ';'.
+# matched nothing, and an unbalanced '[' joined a name with the ones after it: 15 cases (of
+# walk_sampler_test, censored_sampler_test, envs_layout_test, ...) never ran in any tier and
+# passed. Test names must not contain ';' and must balance their brackets.
 file(GLOB CONSTELLATION_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(test_source IN LISTS CONSTELLATION_TEST_SOURCES)
   get_filename_component(test_name ${test_source} NAME_WE)

@@ -69,7 +69,7 @@ TEST_CASE("layout_respects_keepouts rejects overlapping objects") {
   CHECK_FALSE(layout_respects_keepouts(t, l));
 }
 
-TEST_CASE("robot yaw is uniform over [0, 2π)") {
+TEST_CASE("robot yaw is uniform over 0 ≤ yaw < 2π") {
   const TaskInfo t = task_info("PointGoal1");
   std::array<int, 4> quadrant{};
   const int n = 4000;
