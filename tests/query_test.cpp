@@ -221,6 +221,15 @@ TEST_CASE("bad query files: every message names the field", "[query]") {
     CHECK_THAT(error_of(s, j), Catch::Contains("network") && Catch::Contains("nowhere.json") &&
                                    Catch::Contains("does not exist"));
   }
+  SECTION("a network path the system cannot look up (a fuzz finding)") {
+    // A file name of 400 characters (NAME_MAX is 255): std::filesystem::exists threw
+    // filesystem_error ("File name too long") instead of the loader's InvalidInput.
+    json j = base_query();
+    j["network"] = "../nets/" + std::string(400, 'x') + ".json";
+    CHECK_THAT(error_of(s, j), Catch::Contains("network") &&
+                                   Catch::Contains("cannot be looked up") &&
+                                   Catch::Contains("too long"));
+  }
   SECTION("network field of the wrong type") {
     json j = base_query();
     j["network"] = 3;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <system_error>
 #include <utility>
 
 #include "constellation/error.hpp"
@@ -175,9 +176,16 @@ Query query_from_json(const json& j, const std::filesystem::path& base_dir,
       throw InvalidInput(fmt::format("{}: {}: expected a file path string", where, field));
     std::filesystem::path p = v.get<std::string>();
     if (p.is_relative()) p = base_dir / p;
-    if (!std::filesystem::exists(p))
+    // The non-throwing overload: a path the system cannot even look up (a component longer than
+    // NAME_MAX, a fuzz finding) made exists() throw std::filesystem::filesystem_error.
+    std::error_code ec;
+    if (!std::filesystem::exists(p, ec)) {
+      if (ec)
+        throw InvalidInput(fmt::format("{}: {}: network file '{}' cannot be looked up: {}", where,
+                                       field, p.string(), ec.message()));
       throw InvalidInput(
           fmt::format("{}: {}: network file '{}' does not exist", where, field, p.string()));
+    }
     return p;
   };
 
