@@ -56,7 +56,10 @@
 // convex combination of its pieces' limits) at the end of a Newton ascent with μ* fixed; and,
 // for supports open where the gradient points, the same over a trust region of about one Newton
 // unit around that end point, used when the majorant is below its centre value on the region's
-// boundary (checked by the linearisation at each face centre). If the untilted certificate is
+// boundary (checked by the linearisation at each face centre); these at the solve's last point
+// and at the end of every homotopy stage before it, the smallest winning with its (y, μ) as
+// (y*, μ*): in a far tail a late stage can end on a tilt far looser than an earlier stage's (a
+// fuzz finding: 225.7 nats against 0.05). If the untilted certificate is
 // smaller, μ* = 0, whose weight is a product of probabilities, and ψ* = the log mass of the
 // first group's interval. So every proposal's log-weight is ≤ ψ* (up to rounding) whatever the
 // solve. Iterations of all stages are counted.
@@ -323,7 +326,9 @@ std::unique_ptr<MassEstimator> make_tilting_bound_estimator(const EstimatorOptio
 
 // The "tilting" sampler: exact iid draws by accept–reject with the tilted proposal (accept
 // with probability exp(ψ(Y, μ*) − ψ*)). `warm` may be the set-up of this region (reused) or of
-// a parent (warm start). proposals/accepted count the accept–reject steps; a proposal whose
+// a parent (warm start); past the deadline it stops with kTimeLimit (sample()). The acceptance
+// rate is ℓ / exp(ψ*), so a loose certificate makes draws slow, never wrong; a deadline bounds
+// them. proposals/accepted count the accept–reject steps; a proposal whose
 // log-weight exceeds ψ* by more than rounding (which would mean the bound certificate is wrong)
 // is counted in TruncatedDraws::bound_violations.
 class TiltingSampler : public TruncatedSampler {
@@ -333,13 +338,14 @@ class TiltingSampler : public TruncatedSampler {
   bool supports_dimension(int d) const override { return d >= 1; }
   bool is_exact() const override { return true; }
   // The same as sample() with an explicit set-up (which must match g and region; not checked
-  // again: the walk's bound trials call it once per proposal).
-  TruncatedDraws sample_with(const TiltingSetup& setup, const Gaussian& g, int n,
-                             RandomStream& rng) const;
+  // again: the walk's bound trials call it once per proposal) and the same deadline.
+  TruncatedDraws sample_with(const TiltingSetup& setup, const Gaussian& g, int n, RandomStream& rng,
+                             std::int64_t deadline_us = 0) const;
 
  protected:
   TruncatedDraws sample_impl(const Gaussian& g, const LinearConstraints& region, int n,
-                             RandomStream& rng, const WarmStart* warm) const override;
+                             RandomStream& rng, const WarmStart* warm,
+                             std::int64_t deadline_us) const override;
 
  private:
   TiltingOptions tilting_;
