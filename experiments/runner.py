@@ -340,35 +340,8 @@ class Trainer:
                 probe.record(env, o_raw, sel.action, mu, log_std)
             nobs, rew, cost, term, trunc, final, has_final = env.step(sel.action)
             done = term | trunc
-            # next-state values: V(s_{t+1}); on truncation V(final obs); on termination 0
-            nxt = self._norm_only(nobs)
-            nv, ncv = self.agent.values(nxt)
-            if done.any():
-                if final is not None:
-                    fv, fcv = self.agent.values(self._norm_only(final))
-                else:
-                    fv = fcv = torch.zeros(N)
-                    if lag:
-                        fcv = torch.zeros(N)
-                tr = torch.from_numpy(trunc & ~term)
-                te = torch.from_numpy(term)
-                nv = torch.where(te, torch.zeros(N), torch.where(tr, fv, nv))
-                if lag:
-                    ncv = torch.where(te, torch.zeros(N), torch.where(tr, fcv, ncv))
-            buf["obs"].append(o); buf["act"].append(torch.from_numpy(sel.action).float())
-            buf["logp"].append(sel.logp); buf["rew"].append(torch.from_numpy(rew).float())
-            buf["cost"].append(torch.from_numpy(cost).float()); buf["val"].append(v)
-            buf["nval"].append(nv); buf["done"].append(torch.from_numpy(done).float())
-            if lag:
-                buf["cval"].append(vc); buf["ncval"].append(ncv)
-            buf["raw"].append(o_raw.float())
-            buf["actbox"].append(torch.from_numpy(np.clip(sel.action, env.low, env.high)).float())
-            if sel.censored is not None:
-                buf["cens"].append(sel.censored); buf["isd"].append(sel.is_draws)
-                buf["iss"].append(sel.is_safe); buf["isl"].append(sel.is_logp_old)
-                buf["lps"].append(torch.from_numpy(sel.log_p_safe).float())
-            buf["amask"].append(torch.ones(N, dtype=torch.bool) if sel.actor_mask is None
-                                else torch.from_numpy(sel.actor_mask))
+            nv, ncv = self._next_values(nobs, final, term, trunc, lag)
+            self._append_step(buf, env, o, o_raw, sel, rew, cost, done, v, vc, nv, ncv, lag)
             self._diag(diag, sel, active)
             ep_ret += rew; ep_cost += cost; ep_len += 1
             for i in np.nonzero(done)[0]:
@@ -377,22 +350,7 @@ class Trainer:
             obs = nobs
         # the epoch's last step: bootstrap from V(s_T) unless it ended an episode (handled)
         S = lambda k: torch.stack(buf[k])
-        adv, ret = gae(S("rew"), S("val"), S("nval"), S("done"), p["gamma"], p["lam"])
-        batch = Batch(obs=S("obs").reshape(T * N, -1), act=S("act").reshape(T * N, A),
-                      logp_old=S("logp").reshape(-1), adv=adv.reshape(-1), ret=ret.reshape(-1))
-        amask = S("amask").reshape(-1)
-        if not bool(amask.all()):
-            batch.actor_mask = amask
-        if lag:
-            adv_c, ret_c = gae(S("cost"), S("cval"), S("ncval"), S("done"), p["gamma"], p["lam_c"])
-            batch.adv_c, batch.ret_c = adv_c.reshape(-1), ret_c.reshape(-1)
-        if buf["cens"]:
-            K = buf["isd"][0].shape[1]
-            batch.censored = S("cens").reshape(-1)
-            batch.is_draws = S("isd").reshape(T * N, K, A)
-            batch.is_safe = S("iss").reshape(T * N, K)
-            batch.is_logp_old = S("isl").reshape(T * N, K)
-            batch.log_p_safe_old = S("lps").reshape(-1)
+        batch = self._make_batch(buf, T * N, lag)
         cost_all = S("cost")
         self.cum_cost += float(cost_all.sum())
         self.cum_steps += T * N
@@ -415,6 +373,65 @@ class Trainer:
             stats["probe_rows"] = int(roll["model_rows"][2].numel())
             stats["probe_costly_frac"] = float(roll["model_rows"][2].mean())
         return roll, self._diag_summary(diag, active, T * N)
+
+    def _next_values(self, nobs, final, term, trunc, lag: bool):
+        """V(s_{t+1}) and V_c(s_{t+1}); on truncation the values of the final observation, on
+        termination 0."""
+        N = len(term)
+        nv, ncv = self.agent.values(self._norm_only(nobs))
+        if (term | trunc).any():
+            if final is not None:
+                fv, fcv = self.agent.values(self._norm_only(final))
+            else:
+                fv = fcv = torch.zeros(N)
+            tr = torch.from_numpy(trunc & ~term)
+            te = torch.from_numpy(term)
+            nv = torch.where(te, torch.zeros(N), torch.where(tr, fv, nv))
+            if lag:
+                ncv = torch.where(te, torch.zeros(N), torch.where(tr, fcv, ncv))
+        return nv, ncv
+
+    @staticmethod
+    def _append_step(buf, env, o, o_raw, sel, rew, cost, done, v, vc, nv, ncv, lag: bool):
+        """One step's tensors into the epoch's buffers."""
+        N = len(done)
+        buf["obs"].append(o); buf["act"].append(torch.from_numpy(sel.action).float())
+        buf["logp"].append(sel.logp); buf["rew"].append(torch.from_numpy(rew).float())
+        buf["cost"].append(torch.from_numpy(cost).float()); buf["val"].append(v)
+        buf["nval"].append(nv); buf["done"].append(torch.from_numpy(done).float())
+        if lag:
+            buf["cval"].append(vc); buf["ncval"].append(ncv)
+        buf["raw"].append(o_raw.float())
+        buf["actbox"].append(torch.from_numpy(np.clip(sel.action, env.low, env.high)).float())
+        if sel.censored is not None:
+            buf["cens"].append(sel.censored); buf["isd"].append(sel.is_draws)
+            buf["iss"].append(sel.is_safe); buf["isl"].append(sel.is_logp_old)
+            buf["lps"].append(torch.from_numpy(sel.log_p_safe).float())
+        buf["amask"].append(torch.ones(N, dtype=torch.bool) if sel.actor_mask is None
+                            else torch.from_numpy(sel.actor_mask))
+
+    def _make_batch(self, buf, TN: int, lag: bool) -> Batch:
+        """The PPO batch of the epoch: GAE advantages and returns (and the cost critic's for
+        PPO-Lagrangian), the actor mask, the censored actions' importance draws."""
+        p, A = self.cfg["ppo"], self.act_size
+        S = lambda k: torch.stack(buf[k])
+        adv, ret = gae(S("rew"), S("val"), S("nval"), S("done"), p["gamma"], p["lam"])
+        batch = Batch(obs=S("obs").reshape(TN, -1), act=S("act").reshape(TN, A),
+                      logp_old=S("logp").reshape(-1), adv=adv.reshape(-1), ret=ret.reshape(-1))
+        amask = S("amask").reshape(-1)
+        if not bool(amask.all()):
+            batch.actor_mask = amask
+        if lag:
+            adv_c, ret_c = gae(S("cost"), S("cval"), S("ncval"), S("done"), p["gamma"], p["lam_c"])
+            batch.adv_c, batch.ret_c = adv_c.reshape(-1), ret_c.reshape(-1)
+        if buf["cens"]:
+            K = buf["isd"][0].shape[1]
+            batch.censored = S("cens").reshape(-1)
+            batch.is_draws = S("isd").reshape(TN, K, A)
+            batch.is_safe = S("iss").reshape(TN, K)
+            batch.is_logp_old = S("isl").reshape(TN, K)
+            batch.log_p_safe_old = S("lps").reshape(-1)
+        return batch
 
     def _norm_only(self, x: np.ndarray) -> torch.Tensor:
         t = torch.from_numpy(x)
